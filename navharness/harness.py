@@ -1,0 +1,82 @@
+"""The harness seam: a harness runs one episode.
+
+A harness gets an `EpisodeContext` (the episode, an async view of its environment, the
+backbone, and the recorder that every model call and pose goes through) and returns how
+many external decisions it made. It never reads the evaluator's metrics: the runner does,
+after the episode.
+"""
+
+from __future__ import annotations
+
+import asyncio
+from concurrent.futures import Executor
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Protocol, Sequence
+
+from navharness.env import EpisodeEnv
+from navharness.types import Action, Episode, ExecutionRecord, Observation, Pose
+
+if TYPE_CHECKING:
+    from navharness.backbone import Backbone
+    from navharness.recorder import EpisodeRecorder
+
+
+class AsyncEpisodeEnv:
+    """Runs a synchronous EpisodeEnv on the environment's own executor thread."""
+
+    def __init__(self, env: EpisodeEnv, executor: Executor | None):
+        self._env = env
+        self._executor = executor
+        self.episode = env.episode
+        self.turn_degrees = env.turn_degrees
+        self.forward_meters = env.forward_meters
+        self.move_budget = env.move_budget
+
+    async def _call(self, fn, *args):
+        if self._executor is None:
+            return fn(*args)
+        return await asyncio.get_running_loop().run_in_executor(self._executor, fn, *args)
+
+    async def reset(self) -> Observation:
+        return await self._call(self._env.reset)
+
+    async def step(self, actions: Sequence[Action]) -> tuple[Observation, ExecutionRecord]:
+        return await self._call(self._env.step, list(actions))
+
+    async def pose(self) -> Pose:
+        return await self._call(self._env.pose)
+
+    async def poses(self) -> list[Pose]:
+        return await self._call(self._env.poses)
+
+    async def oracle_action(self) -> Action:
+        """Next primitive on the geodesic shortest path (only for model-free baselines)."""
+        return await self._call(self._env.oracle_action)
+
+    async def evaluate(self) -> dict[str, float]:
+        return await self._call(self._env.evaluate)
+
+    async def close(self) -> None:
+        await self._call(self._env.close)
+
+
+@dataclass
+class EpisodeContext:
+    episode: Episode
+    env: AsyncEpisodeEnv
+    backbone: "Backbone | None"
+    recorder: "EpisodeRecorder"
+    max_interactions: int
+    seed: int
+    settings: dict[str, Any] = field(default_factory=dict)  # run-level options a harness may read
+
+
+@dataclass
+class HarnessResult:
+    decisions: int  # external decisions (Visuomotor calls, or one per batch for baselines)
+    stopped: bool
+    end_reason: str  # "stop", "budget", "max_interactions", "error: ..."
+
+
+class Harness(Protocol):
+    async def run(self, ctx: EpisodeContext) -> HarnessResult: ...
