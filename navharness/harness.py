@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import asyncio
 from concurrent.futures import Executor
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol, Sequence
 
 from navharness.env import EpisodeEnv
@@ -66,9 +66,11 @@ class EpisodeContext:
     env: AsyncEpisodeEnv
     backbone: "Backbone | None"
     recorder: "EpisodeRecorder"
-    max_interactions: int
+    max_interactions: int  # T: bound on external decisions (the env enforces the movement budget)
     seed: int
-    settings: dict[str, Any] = field(default_factory=dict)  # run-level options a harness may read
+    memory: Any = None  # the run's compression strategy (navharness.compression.Compression)
+    verifier: Any = None  # the run's verifier (navharness.verification.Verifier)
+    frames: Any = None  # the harness's FrameArchive, if it keeps one (saved with the trace)
 
 
 @dataclass
