@@ -1,0 +1,2 @@
+# "Off": every call sees the whole history.
+name: none

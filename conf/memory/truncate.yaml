@@ -1,0 +1,6 @@
+# "Native": keep the last K interactions and/or fit an estimated token budget.
+name: truncate
+keep_last: 8
+token_budget: null
+chars_per_token: 4.0
+tokens_per_image: 765

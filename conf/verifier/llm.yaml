@@ -1,0 +1,2 @@
+# A separate Verify Agent call after every interaction (the paper).
+name: llm

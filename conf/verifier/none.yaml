@@ -1,0 +1,2 @@
+# No verification: the goal advances when the executor claims it.
+name: none

@@ -1,0 +1,2 @@
+# The Visuomotor Agent judges its own progress in its reply; no separate call.
+name: self
