@@ -1,19 +1,18 @@
 """The four agents: Goal G, Visuomotor E, Verify V and Memory M.
 
 Each agent is one prompt template (navharness/prompts/ROLE.md) plus a reader for its JSON
-reply. `Agents.ask` is the one path every model call takes: it records the call, retries a
-malformed reply a bounded number of times (telling the model what was wrong), and after
-the last failure returns None, so the caller falls back instead of crashing the run.
+reply; every call goes through `navharness.calls.ask` (recorded, bounded retries). When a
+reply stays unusable, each agent has a fallback that keeps the episode going.
 """
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
-from navharness.backbone import Backbone, BackboneError
-from navharness.context import MessageBuilder, count_images, count_text_chars, load_prompt, render_context
+from navharness.backbone import Backbone
+from navharness.calls import ask
+from navharness.context import MessageBuilder, load_prompt, render_context
 from navharness.images import ImagePolicy, select_frames
 from navharness.parsing import ActionBatch, ReplyError, as_bool, as_text, parse_actions, parse_json_object
 from navharness.recorder import EpisodeRecorder
@@ -71,43 +70,13 @@ class Agents:
 
     async def ask(self, role: str, state: NavState, messages: list[dict[str, Any]], frames: list[int],
                   read: Callable[[dict], Any], sample: int = 0, temperature: float | None = None):
-        """Call the backbone, parse with `read`; None after the last failed attempt."""
-        messages = list(messages)
-        for attempt in range(self.settings.max_reply_retries + 1):
-            started = time.perf_counter()
-            record = dict(
-                role=role,
-                attempt=attempt,
-                sample=sample,
-                images=count_images(messages),
-                text_chars=count_text_chars(messages),
-                goal=state.goal,
-                feedback=state.feedback,
-                memory=state.memory,
-                t=state.t,
-                frames=frames,
-            )
-            try:
-                completion = await self.backbone.complete(
-                    messages, temperature=self.settings.temperature if temperature is None else temperature)
-            except BackboneError as err:
-                self.recorder.call(**record, usage=err.usage, retries=err.retries, latency_s=time.perf_counter() - started,
-                                   error=f"backbone: {err}", reply="", parsed=None)
-                return None
-            try:
-                parsed = read(parse_json_object(completion.text))
-                error = None
-            except ReplyError as err:
-                parsed, error = None, f"reply: {err}"
-            self.recorder.call(**record, usage=completion.usage, retries=completion.retries, latency_s=completion.latency_s or time.perf_counter() - started,
-                               error=error, reply=completion.text, parsed=parsed)
-            if error is None:
-                return parsed
-            messages += [
-                {"role": "assistant", "content": completion.text[:2000]},
-                {"role": "user", "content": f"Your reply could not be used: {error[7:]}. Reply again with only the JSON object described above."},
-            ]
-        return None
+        """One agent call whose reply must be a JSON object that `read` accepts; None on failure."""
+        return await ask(
+            self.backbone, self.recorder, role, messages, lambda c: read(parse_json_object(c.text)),
+            max_reply_retries=self.settings.max_reply_retries, sample=sample,
+            temperature=self.settings.temperature if temperature is None else temperature,
+            t=state.t, goal=state.goal, feedback=state.feedback, memory=state.memory, frames=frames,
+        )
 
     def _messages(self, state: NavState, role: str, *, goal: Goal | None, feedback: Feedback | None,
                   current: int | None, extra_system: str = "", recent=None, memory=None, trailer: str = ""):

@@ -124,6 +124,8 @@ async def run_job(cfg: DictConfig, out_dir: str, plugins: Plugins | None = None,
         memory = registry.build("memory", cfg.memory)
         verifier = registry.build("verifier", cfg.verifier)
         harness = registry.build("harness", cfg.harness)
+        if hasattr(harness, "check"):  # combinations a harness cannot run, before any episode
+            harness.check(memory, verifier)
         todo = [e for e in episodes if str(e.episode_id) not in done]
         progress = Progress(len(episodes), [r for r in done.values() if str(r["episode_id"]) in {str(e.episode_id) for e in episodes}],
                             enabled=run.progress)

@@ -4,3 +4,4 @@ keep_last: 8
 token_budget: null
 chars_per_token: 4.0
 tokens_per_image: 765
+compact: false          # harness=single_agent: summarise dropped turns with the same model

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from navharness.agents import Agents, AgentSettings
 from navharness.harness import EpisodeContext, HarnessResult
 from navharness.images import FrameArchive, ImagePolicy
-from navharness.registry import register
+from navharness.registry import ConfigError, register
 from navharness.state import NavState, TrajectoryStep
 from navharness.types import Action, ExecutionEvent, Feedback, FeedbackEvent
 
@@ -53,6 +53,10 @@ class NavHarness:
     def __init__(self, cfg: NavHarnessConfig):
         self.cfg = cfg
         self.settings = AgentSettings(cfg.max_reply_retries, cfg.max_batch, cfg.temperature, cfg.images, cfg.max_keyframes)
+
+    def check(self, memory, verifier) -> None:
+        if getattr(memory.cfg, "compact", False):
+            raise ConfigError("memory.compact=true is for harness=single_agent; NavHarness compresses with memory=goal")
 
     async def run(self, ctx: EpisodeContext) -> HarnessResult:
         env, memory, verifier, recorder = ctx.env, ctx.memory, ctx.verifier, ctx.recorder

@@ -19,6 +19,7 @@ class TruncateConfig:
     token_budget: Optional[int] = None  # estimated history tokens; null = no budget
     chars_per_token: float = 4.0
     tokens_per_image: int = 765
+    compact: bool = False  # harness=single_agent: summarise the dropped turns instead (coding-agent compaction)
 
 
 @register("memory", "truncate", config=TruncateConfig)
