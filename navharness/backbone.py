@@ -33,6 +33,7 @@ class Completion:
     latency_s: float = 0.0
     model: str = ""
     cached_response: bool = False  # served from the on-disk response cache
+    finish_reason: str = ""  # "length" when the reply was cut at max_tokens
     tool_calls: list[dict[str, Any]] = field(default_factory=list)  # OpenAI-format tool calls, if any
 
 

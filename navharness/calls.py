@@ -44,7 +44,8 @@ async def ask(
             parsed, error = read(completion), None
         except ReplyError as err:
             parsed, error = None, str(err)
-        recorder.call(**record, usage=completion.usage, retries=completion.retries,
+        recorder.call(**record, usage=completion.usage, retries=completion.retries, replayed=completion.cached_response,
+                      finish_reason=completion.finish_reason,
                       latency_s=completion.latency_s or time.perf_counter() - started,
                       error=f"reply: {error}" if error else None, reply=completion.text, parsed=parsed)
         if error is None:

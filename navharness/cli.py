@@ -14,10 +14,12 @@ from pathlib import Path
 import hydra
 from hydra.core.config_store import ConfigStore
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from navharness import registry
 from navharness.registry import ConfigError
+from navharness.secrets import SECRET_KEY, redact
 
 log = logging.getLogger("navharness")
 
@@ -45,8 +47,10 @@ def app(cfg: DictConfig) -> dict | None:
     logger = None
     try:
         plugins = validate(cfg)
+        hc = HydraConfig.get()
         logger = registry.build("logger", cfg.logger, out_dir=out_dir, config=_public_config(cfg),
-                                job_name=HydraConfig.get().job.override_dirname or "default")
+                                job_name=hc.job.override_dirname or "default",
+                                group=hc.sweep.dir if hc.mode == RunMode.MULTIRUN else None)
         summary = asyncio.run(run_job(cfg, out_dir, plugins, logger))
     except ConfigError as err:
         _fail(str(err))
@@ -59,8 +63,8 @@ def app(cfg: DictConfig) -> dict | None:
 
 
 def _public_config(cfg: DictConfig) -> dict:
-    """The resolved config for loggers. Secrets never enter the config (keys come from env vars)."""
-    return OmegaConf.to_container(cfg, resolve=True)
+    """The resolved config for loggers, redacted (keys come from env vars and should never be here)."""
+    return redact(OmegaConf.to_container(cfg, resolve=True))
 
 
 def _resume_dir(argv: list[str]) -> list[str]:
@@ -84,7 +88,16 @@ def _resume_dir(argv: list[str]) -> list[str]:
     return argv
 
 
+def _refuse_secrets(argv: list[str]) -> None:
+    """Hydra saves every override in .hydra/: a key given on the command line would land on disk."""
+    for arg in argv:
+        key, eq, value = arg.lstrip("+~").partition("=")
+        if eq and value and SECRET_KEY.search(key.split(".")[-1]):
+            _fail(f"{key}: API keys are read from environment variables only (e.g. OPENAI_API_KEY), never from overrides")
+
+
 def main() -> None:
+    _refuse_secrets(sys.argv[1:])
     _register_experiments()
     sys.argv = [sys.argv[0]] + _resume_dir(sys.argv[1:])
     app()

@@ -46,7 +46,7 @@ class EpisodeRecorder:
     def call(self, *, role: str, usage: Usage, retries: int, latency_s: float, error: str | None,
              images: int, text_chars: int, attempt: int = 0, sample: int = 0, t: int = 0,
              goal=None, feedback=None, memory=None, frames: list[int] | None = None,
-             reply: str = "", parsed: Any = None) -> None:
+             reply: str = "", parsed: Any = None, replayed: bool = False, finish_reason: str = "") -> None:
         record = {
             "episode_id": self.episode_id,
             "attempt_id": self.attempt_id,
@@ -63,6 +63,8 @@ class EpisodeRecorder:
             "latency_s": round(latency_s, 4),
             "retries": retries,
             "error": error,
+            "replayed": replayed,  # served from the response cache: no request was made
+            "finish_reason": finish_reason,
         }
         self.calls.append(record)
         if self._write_call is not None:

@@ -42,6 +42,7 @@ def test_validate_returns_the_typed_config():
 
 
 def test_third_party_plugin_through_entry_point(monkeypatch):
+    monkeypatch.setattr(registry, "_REGISTRY", dict(registry._REGISTRY))  # forget the plugin afterwards
     ep = EntryPoint(name="memory.keep_nothing", value="thirdparty_plugin", group=registry.ENTRY_POINT_GROUP)
     monkeypatch.setattr(registry, "entry_points", lambda group: [ep] if group == registry.ENTRY_POINT_GROUP else [])
     monkeypatch.delitem(sys.modules, "thirdparty_plugin", raising=False)

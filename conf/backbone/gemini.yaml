@@ -1,0 +1,17 @@
+# Google Gemini (AI Studio) through litellm. Needs GEMINI_API_KEY in the environment.
+name: litellm
+preset: gemini
+model: gemini/gemini-2.5-flash
+api_base: null
+api_key_env: GEMINI_API_KEY
+require_api_key: true
+temperature: 0.0
+max_tokens: 1024
+timeout_s: 60.0
+max_retries: 4
+backoff_base_s: 0.5
+backoff_max_s: 8.0
+concurrency: 8
+cache_dir: null       # e.g. ${hydra:runtime.cwd}/.cache/responses to replay identical calls for free
+supports_tools: true
+extra: {}             # more litellm.acompletion kwargs: +backbone.extra.reasoning_effort=low

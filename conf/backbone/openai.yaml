@@ -1,0 +1,18 @@
+# OpenAI (GPT family) through litellm. Needs OPENAI_API_KEY in the environment.
+# Any field can be overridden: backbone=openai backbone.model=gpt-5 backbone.concurrency=4
+name: litellm
+preset: openai
+model: gpt-4o
+api_base: null
+api_key_env: OPENAI_API_KEY
+require_api_key: true
+temperature: 0.0
+max_tokens: 1024
+timeout_s: 60.0
+max_retries: 4
+backoff_base_s: 0.5
+backoff_max_s: 8.0
+concurrency: 8
+cache_dir: null       # e.g. ${hydra:runtime.cwd}/.cache/responses to replay identical calls for free
+supports_tools: true
+extra: {}             # more litellm.acompletion kwargs: +backbone.extra.reasoning_effort=low
