@@ -8,6 +8,7 @@ defaults:
   - verifier: llm
   - harness: navharness
   - logger: none
+  - variant: null         # a named harness+memory pair: native, single, off, goal (conf/variant/)
   - _self_
 
 run:

@@ -112,6 +112,24 @@ class Agents:
                         "Does the current view show the place where the instruction ends?", is_final=True)
         return goal
 
+    async def plan(self, state: NavState) -> list[Goal]:
+        """A fixed up-front decomposition of the instruction (the `goal_mode=fixed` ablation)."""
+        messages, frames = self._messages(state, "plan", goal=None, feedback=None, current=state.current_frame,
+                                          trailer="Split the instruction into its ordered local goals.")
+
+        def read(obj: dict) -> list[Goal]:
+            items = obj.get("goals")
+            if not isinstance(items, list) or not items or not all(isinstance(i, dict) for i in items):
+                raise ReplyError('"goals" must be a non-empty list of {"goal": ..., "question": ...}')
+            goals = [Goal(k, as_text(i.get("goal"), "goal", required=True), as_text(i.get("question"), "question", required=True))
+                     for k, i in enumerate(items[:30])]
+            goals[-1].is_final = True
+            return goals
+
+        goals = await self.ask("plan", state, messages, frames, read)
+        return goals or [Goal(0, "Follow the instruction to its endpoint.",
+                              "Does the current view show the place where the instruction ends?", is_final=True)]
+
     # -- E: a batch of primitives ------------------------------------------------------
 
     async def act(self, state: NavState, self_report: str = "") -> ActReply:

@@ -68,15 +68,22 @@ def label(run: Run, keys: list[str]) -> str:
 
 
 def total_ratios(runs: list[Run]) -> dict[Path, float]:
-    """Total ratio = 100 * mean T(Goal) / mean T(Off), for each Goal run with a matching Off run."""
-    def key(run: Run) -> tuple:
-        return tuple(sorted((k, v) for k, v in run.overrides.items() if k != "memory"))
-    off = {key(r): r for r in runs if r.summary.get("choices", {}).get("memory") == "none"
-           and r.summary.get("choices", {}).get("harness") == "navharness"}
+    """Total ratio = 100 * mean T(Goal) / mean T(Off) for each NavHarness Goal run and its Off twin.
+
+    Twins are runs whose overrides agree once the memory choice (memory=, variant=) is set aside.
+    """
+    def twin_key(run: Run) -> tuple:
+        return tuple(sorted((k, v) for k, v in run.overrides.items() if k not in ("memory", "variant", "harness")))
+
+    def is_(run: Run, memory: str) -> bool:
+        choices = run.summary.get("choices", {})
+        return choices.get("memory") == memory and choices.get("harness") == "navharness"
+
+    off = {twin_key(r): r for r in runs if is_(r, "none")}
     ratios = {}
     for r in runs:
-        match = off.get(key(r))
-        if r.summary.get("choices", {}).get("memory") == "goal" and match and match.value("total_tokens"):
+        match = off.get(twin_key(r))
+        if is_(r, "goal") and match and match.value("total_tokens"):
             ratios[r.path] = 100.0 * (r.value("total_tokens") or 0.0) / match.value("total_tokens")
     return ratios
 

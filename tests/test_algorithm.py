@@ -254,3 +254,16 @@ async def test_images_attached_by_policy_only():
     assert n_images == 2  # current view + one recent frame
     text = text_of(last_vm)
     assert "frame 0 (not attached)" in text and "frame 3 (attached):" in text
+
+
+async def test_fixed_plan_advances_only_on_completion_and_never_regenerates():
+    plan = {"goals": [{"goal": "PLANNED-0", "question": "q0"}, {"goal": "PLANNED-1", "question": "q1"}]}
+    verdicts = [verdict(revise=True), verdict(completed=True), verdict()]
+    script = Script(plan=[plan], visuomotor=[FORWARD2], verify=verdicts, memory=[MEMORY])
+    _, backbone, *_ = await run_nav(script, max_interactions=3, goal_mode="fixed")
+    roles = [r for r, _ in backbone.requests]
+    assert roles.count("plan") == 1 and "goal" not in roles
+    acts = requests(backbone, "visuomotor")
+    assert "PLANNED-0" in acts[0] and "PLANNED-0" in acts[1]  # a revision does not change a fixed goal
+    assert "VERDICT-0" in acts[1]  # ... and its feedback stays active
+    assert "PLANNED-1" in acts[2] and "final goal" in acts[2] and "Latest verification feedback" not in acts[2]

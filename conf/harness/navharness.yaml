@@ -5,6 +5,7 @@ max_batch: 20            # primitives per Visuomotor reply; longer batches are c
 temperature: null        # null: the backbone's setting
 jpeg_quality: 85
 max_keyframes: 8
+goal_mode: adaptive       # adaptive (the paper) | fixed: one up-front plan, never revised
 images:                  # which frames are attached to each call
   current: true
   keyframes: true

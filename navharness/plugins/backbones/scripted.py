@@ -25,8 +25,9 @@ class ScriptedConfig:
 def role_of(messages: list[dict[str, Any]]) -> str:
     """The agent a request is for, read from the system prompt's role line."""
     system = messages[0]["content"] if messages and messages[0]["role"] == "system" else ""
-    for role, marker in (("goal", "the Goal Agent"), ("verify", "the Verify Agent"),
-                         ("visuomotor", "the Visuomotor Agent"), ("memory", "the Memory Agent")):
+    for role, marker in (("plan", "the Goal Agent, planning up front"), ("goal", "the Goal Agent"), ("verify", "the Verify Agent"),
+                         ("visuomotor", "the Visuomotor Agent"), ("memory", "the Memory Agent"),
+                         ("agent", "a single navigation agent"), ("compaction", "the context compactor")):
         if f"Your role: {marker}" in system:
             return role
     return "other"

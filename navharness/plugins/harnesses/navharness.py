@@ -45,12 +45,15 @@ class NavHarnessConfig:
     temperature: float | None = None
     jpeg_quality: int = 85
     max_keyframes: int = 8
+    goal_mode: str = "adaptive"  # adaptive: G after each update (the paper); fixed: one plan up front, never revised
     images: ImagePolicy = field(default_factory=ImagePolicy)
 
 
 @register("harness", "navharness", config=NavHarnessConfig)
 class NavHarness:
     def __init__(self, cfg: NavHarnessConfig):
+        if cfg.goal_mode not in ("adaptive", "fixed"):
+            raise ConfigError(f"harness.goal_mode must be adaptive or fixed, not {cfg.goal_mode!r}")
         self.cfg = cfg
         self.settings = AgentSettings(cfg.max_reply_retries, cfg.max_batch, cfg.temperature, cfg.images, cfg.max_keyframes)
 
@@ -67,7 +70,8 @@ class NavHarness:
                         move_budget=env.move_budget, view=memory.view)
         ctx.frames = frames
 
-        state.goal = await agents.goal(state)  # (g_0, q_0) from o_0 and empty context
+        plan = await agents.plan(state) if self.cfg.goal_mode == "fixed" else None
+        state.goal = plan[0] if plan else await agents.goal(state)  # (g_0, q_0) from o_0 and empty context
         recorder.event("goal", t=0, goal=state.goal)
         end = "max_interactions"
         while state.t < ctx.max_interactions and not state.terminated:
@@ -95,7 +99,14 @@ class NavHarness:
                 state.terminated = True
                 end = "stop"
                 break
-            if decision is Route.UPDATE_GOAL:
+            if decision is Route.UPDATE_GOAL and plan is not None:  # fixed plan: advance on completion only
+                if feedback.completed and state.goal.index + 1 < len(plan):
+                    state.k += 1
+                    state.goal, state.feedback = plan[state.goal.index + 1], None
+                    recorder.event("goal", t=state.t, goal=state.goal)
+                else:
+                    state.feedback = feedback
+            elif decision is Route.UPDATE_GOAL:
                 state.k += 1
                 state.goal = await agents.goal(state)  # sees the post-update (m, r)
                 state.feedback = None  # p reset: earlier judgments stay in r or m

@@ -1,0 +1,5 @@
+# @package _global_
+# NavHarness with goal-boundary compression (the paper).
+defaults:
+  - override /harness: navharness
+  - override /memory: goal
