@@ -118,16 +118,13 @@ def parse_actions(value: Any, max_batch: int) -> ActionBatch:
         action = _ALIASES.get(name.strip().upper().replace(" ", "_"))
         if action is None:
             raise ReplyError(f'unknown action {name[:40]!r}; allowed: FORWARD, LEFT, RIGHT, STOP')
-        if action is Action.STOP:
+        if action is Action.STOP:  # costs no movement: kept even when the batch is full
             out.append(action)
             break
         room = max_batch - len(out)
         if count > room:
             capped = True
         out += [action] * min(count, room)
-        if len(out) >= max_batch:
-            capped = capped or item is not value[-1]
-            break
     return ActionBatch(out, capped)
 
 

@@ -1,0 +1,30 @@
+"""Shared by the benchmark scripts: compose the app's config exactly as the CLI would."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from contextlib import contextmanager
+
+from hydra import compose, initialize_config_module
+from omegaconf import DictConfig
+
+
+def compose_config(overrides: list[str]) -> DictConfig:
+    with initialize_config_module(config_module="navharness.conf", version_base="1.3"):
+        return compose(config_name="config", overrides=overrides)
+
+
+@contextmanager
+def serve_subprocess(*flags: str):
+    """navharness-serve in its own process (as a real provider would be); yields its base URL."""
+    proc = subprocess.Popen([sys.executable, "-m", "navharness.serve", "--port", "0", *flags],
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline()
+        if "listening on" not in line:
+            raise RuntimeError(f"navharness-serve did not start: {line!r}")
+        yield line.rsplit(" ", 1)[-1].strip()
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)

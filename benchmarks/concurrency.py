@@ -1,0 +1,56 @@
+"""Concurrency efficiency: N episodes against navharness-serve with 200 ms latency, at concurrency 1 and 16.
+
+    python benchmarks/concurrency.py --episodes 16 --latency-ms 200 --interactions 4
+
+Both runs happen in this process, one after the other, on the same episodes. An episode's
+critical path is its wall time when it runs alone (concurrency 1); the ideal wall time at
+concurrency c is the sum of critical paths / c (with N >= c), and
+efficiency = ideal wall / measured wall. Target: >= 0.85 at 16.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import tempfile
+import time
+
+from common import compose_config, serve_subprocess
+
+from navharness.results import read_jsonl
+from navharness.runner import run_job
+
+
+async def measure(args) -> None:
+    with serve_subprocess("--latency-ms", str(args.latency_ms)) as url:
+        base = [f"env={args.env}", "backbone=vllm", "backbone.model=hosted_vllm/heuristic", f"backbone.api_base={url}",
+                f"backbone.concurrency={args.concurrency}", f"run.episodes={args.episodes}",
+                f"run.max_interactions={args.interactions}", "run.progress=false", "run.save_frames=false"]
+        results = {}
+        for c in (1, args.concurrency):
+            out = tempfile.mkdtemp(prefix=f"nh-conc{c}-")
+            cfg = compose_config(base + [f"run.concurrency={c}"])
+            started = time.perf_counter()
+            await run_job(cfg, out)
+            wall = time.perf_counter() - started
+            results[c] = (wall, {e["episode_id"]: e["duration_s"] for e in read_jsonl(f"{out}/episodes.jsonl")})
+        wall1, paths = results[1]
+        wall_c, _ = results[args.concurrency]
+        ideal = sum(paths.values()) / min(args.concurrency, len(paths))
+        print(f"episodes: {len(paths)}, interactions per episode <= {args.interactions}, latency {args.latency_ms} ms")
+        print(f"concurrency 1:  wall {wall1:7.2f} s  (sum of critical paths {sum(paths.values()):.2f} s)")
+        print(f"concurrency {args.concurrency}: wall {wall_c:7.2f} s  ideal {ideal:.2f} s  efficiency {ideal / wall_c:.3f}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=16)
+    parser.add_argument("--concurrency", type=int, default=16)
+    parser.add_argument("--latency-ms", type=float, default=200)
+    parser.add_argument("--interactions", type=int, default=4)
+    parser.add_argument("--env", default="embedded_r2r")
+    asyncio.run(measure(parser.parse_args()))
+
+
+if __name__ == "__main__":
+    main()
