@@ -6,7 +6,6 @@ Bad input ends the job with one line on stderr and exit code 2, before any model
 from __future__ import annotations
 
 import asyncio
-import logging
 import sys
 from importlib.resources import files
 from pathlib import Path
@@ -21,7 +20,6 @@ from navharness import registry
 from navharness.registry import ConfigError
 from navharness.secrets import SECRET_KEY, redact
 
-log = logging.getLogger("navharness")
 
 
 def _register_experiments() -> None:
@@ -38,25 +36,29 @@ def _fail(message: str) -> None:
     sys.exit(2)
 
 
+def run(cfg: DictConfig, out_dir: str, job_name: str = "default", group: str | None = None) -> dict:
+    """One job: validate everything, then run it. Bad input raises ConfigError before any model call."""
+    from navharness.runner import run_job, validate  # after Hydra: keep `--help` fast
+
+    plugins = validate(cfg)
+    logger = registry.build("logger", cfg.logger, out_dir=out_dir, config=_public_config(cfg), job_name=job_name, group=group)
+    try:
+        return asyncio.run(run_job(cfg, out_dir, plugins, logger))
+    finally:
+        logger.close()
+
+
 @hydra.main(version_base="1.3", config_path="pkg://navharness.conf", config_name="config")
 def app(cfg: DictConfig) -> dict | None:
-    from navharness.runner import run_job, validate  # after Hydra: keep `--help` fast
     from navharness.progress import format_summary
 
-    out_dir = HydraConfig.get().runtime.output_dir
-    logger = None
+    hc = HydraConfig.get()
+    out_dir = hc.runtime.output_dir
     try:
-        plugins = validate(cfg)
-        hc = HydraConfig.get()
-        logger = registry.build("logger", cfg.logger, out_dir=out_dir, config=_public_config(cfg),
-                                job_name=hc.job.override_dirname or "default",
-                                group=hc.sweep.dir if hc.mode == RunMode.MULTIRUN else None)
-        summary = asyncio.run(run_job(cfg, out_dir, plugins, logger))
+        summary = run(cfg, out_dir, job_name=hc.job.override_dirname or "default",
+                      group=hc.sweep.dir if hc.mode == RunMode.MULTIRUN else None)
     except ConfigError as err:
         _fail(str(err))
-    finally:
-        if logger is not None:
-            logger.close()
     print(format_summary(summary))
     print(f"results: {Path(out_dir) / 'summary.json'}")
     return summary
@@ -96,9 +98,44 @@ def _refuse_secrets(argv: list[str]) -> None:
             _fail(f"{key}: API keys are read from environment variables only (e.g. OPENAI_API_KEY), never from overrides")
 
 
+def _precheck(argv: list[str]) -> None:
+    """Compose the config once per swept value before Hydra starts, so a typo is one line, not a page.
+
+    Hydra's own errors list the search path and span many lines; here the same failures become
+    `navharness: error: ...` with the valid choices, and exit code 2.
+    """
+    from hydra import compose, initialize_config_module
+    from hydra.errors import HydraException, MissingConfigException
+
+    overrides = [a for a in argv if "=" in a and not a.startswith(("-", "hydra.", "hydra/"))]
+    multirun = "-m" in argv or "--multirun" in argv or any(a.startswith("+experiment=") for a in argv)
+    swept = {i: a.split("=", 1) for i, a in enumerate(overrides)
+             if multirun and "," in a and "(" not in a and "[" not in a}
+    combos = [[a if i not in swept else f"{swept[i][0]}={swept[i][1].split(',')[0]}" for i, a in enumerate(overrides)]]
+    for i, (key, values) in swept.items():
+        for value in values.split(",")[1:]:
+            combos.append([f"{key}={value}" if j == i else a for j, a in enumerate(combos[0])])
+    try:
+        with initialize_config_module(config_module="navharness.conf", version_base="1.3"):
+            for combo in combos:
+                compose(config_name="config", overrides=combo)
+    except MissingConfigException as err:
+        group, _, name = (err.missing_cfg_file or "").rpartition("/")
+        if err.options:
+            _fail(f"{group}={name}: no such choice; valid choices: {', '.join(sorted(err.options))}")
+        _fail(str(err).splitlines()[0])
+    except (HydraException, ValueError) as err:
+        lines = [ln.strip() for ln in str(err).splitlines() if ln.strip()]
+        if "is not in struct" in str(err.__cause__) and lines[0].startswith("Could not override '"):
+            _fail(f"{lines[0].split(chr(39))[1]}: no such config key (add a new one with +KEY=VALUE)")
+        keep = [ln for ln in lines if not ln.startswith(("full_key", "object_type", "Config search path", "provider="))]
+        _fail("; ".join(keep[:3]) or type(err).__name__)
+
+
 def main() -> None:
     _refuse_secrets(sys.argv[1:])
     _register_experiments()
+    _precheck(sys.argv[1:])
     sys.argv = [sys.argv[0]] + _resume_dir(sys.argv[1:])
     app()
 
