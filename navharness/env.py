@@ -26,7 +26,7 @@ class EpisodeEnv(Protocol):
     def reset(self) -> Observation: ...
 
     def step(self, actions: Sequence[Action]) -> tuple[Observation, ExecutionRecord]:
-        """Execute the batch in order, stopping early at STOP, budget exhaustion or termination."""
+        """Execute the batch in order; nothing runs after STOP; the move that exhausts the budget ends the episode."""
         ...
 
     def pose(self) -> Pose:
@@ -34,7 +34,11 @@ class EpisodeEnv(Protocol):
         ...
 
     def poses(self) -> list[Pose]:
-        """Pose after reset and after every executed primitive."""
+        """Pose after reset and after every executed movement primitive (STOP adds none)."""
+        ...
+
+    def oracle_action(self) -> Action:
+        """Next primitive on the geodesic shortest path, STOP at the goal (model-free baselines only)."""
         ...
 
     def evaluate(self) -> dict[str, float]:
