@@ -26,9 +26,9 @@ hydra:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
   sweep:
     dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
-    subdir: ${hydra.job.num}_${hydra.job.override_dirname}
+    subdir: ${hydra.job.num}   # job N; its overrides are in N/.hydra/overrides.yaml (and label report rows)
   job:
     chdir: false
     config:
       override_dirname:
-        exclude_keys: [run.resume, run.progress, logger]
+        exclude_keys: [run.resume, run.progress, logger, env.data_dir, backbone.api_base, backbone.cache_dir]
