@@ -44,9 +44,11 @@ def test_kill_9_then_resume_loses_and_duplicates_nothing(trial, tmp_path, embedd
             time.sleep(rng.uniform(0.0, 0.3))
             break
         time.sleep(0.02)
+    assert proc.poll() is None, "the run finished before it could be killed"
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     before = {e["episode_id"] for e in lines(run_dir / "episodes.jsonl")} if (run_dir / "episodes.jsonl").exists() else set()
+    assert len(before) < 6  # killed mid-run: something is left to resume
 
     resumed = cli(args + ["run.resume=true"], tmp_path)
     out, err = resumed.communicate(timeout=300)
