@@ -17,7 +17,7 @@ from navharness.images import ImagePolicy, select_frames
 from navharness.parsing import ActionBatch, ReplyError, as_bool, as_text, parse_actions, parse_json_object
 from navharness.recorder import EpisodeRecorder
 from navharness.state import NavState, frames_of
-from navharness.types import Action, ExecutionEvent, Feedback, FeedbackEvent, Goal, Memory
+from navharness.types import Action, Feedback, FeedbackEvent, Goal, Memory
 
 
 @dataclass

@@ -13,7 +13,7 @@ from string import Template
 from typing import Any
 
 from navharness.images import FrameArchive
-from navharness.types import ExecutionEvent, Feedback, FeedbackEvent, Goal, HistoryEntry, Memory
+from navharness.types import ExecutionEvent, Feedback, Goal, HistoryEntry, Memory
 
 PROMPTS = Path(__file__).parent / "prompts"
 

@@ -8,7 +8,6 @@ labelled by the overrides that differ between jobs. Everything is written into D
 from __future__ import annotations
 
 import argparse
-import html
 import json
 import sys
 from dataclasses import dataclass

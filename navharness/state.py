@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from navharness.images import FrameArchive
-from navharness.types import Action, ExecutionEvent, FeedbackEvent, Goal, HistoryEntry, Memory, Feedback
+from navharness.types import Action, ExecutionEvent, Goal, HistoryEntry, Memory, Feedback
 
 
 @dataclass

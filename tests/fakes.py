@@ -4,11 +4,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import base64
+import json
+
+import cv2
 import numpy as np
 
+from navharness.backbone import Completion
 from navharness.metrics import vlnce_metrics
 from navharness.registry import register
 from navharness.types import Action, Episode, ExecutionRecord, Observation, Pose
+from navharness.usage import Usage
 
 
 @dataclass
@@ -102,3 +108,47 @@ class LineEnv:
 
     def close(self):
         pass
+
+
+@dataclass
+class EchoConfig:
+    name: str = "echo_test"
+
+
+class EchoBackbone:
+    """Deterministic: the reply describes the request; with tools it calls the first one."""
+
+    model = "echo_test"
+
+    async def complete(self, messages, *, tools=None, temperature=None, seed=None):
+        last = messages[-1]["content"]
+        parts = last if isinstance(last, list) else [{"type": "text", "text": last}]
+        text = " ".join(p.get("text", "") for p in parts if p.get("type") == "text")
+        images = sum(p.get("type") == "image_url" for m in messages for p in (m["content"] if isinstance(m["content"], list) else []))
+        reply = json.dumps({"n_messages": len(messages), "images": images, "last": text[:40], "temperature": temperature, "seed": seed})
+        calls = []
+        if tools:
+            name = tools[0]["function"]["name"]
+            calls = [{"id": "call_0", "type": "function", "function": {"name": name, "arguments": json.dumps({"n": len(messages)})}}]
+        return Completion(text=reply, usage=Usage(), model=self.model, tool_calls=calls)
+
+    async def aclose(self):
+        pass
+
+
+register("backbone", "echo_test", config=EchoConfig)(lambda cfg: EchoBackbone())
+
+
+def jpeg_url(w: int = 640, h: int = 480, seed: int = 0, noise: bool = True) -> str:
+    """A JPEG data URL: noise (large, ~0.5 MB at 640x480) or a camera-like frame (~30 KB)."""
+    rng = np.random.default_rng(seed)
+    if noise:
+        img = rng.integers(0, 255, (h, w, 3), dtype=np.uint8)
+    else:
+        img = np.repeat(np.linspace(40, 220, w, dtype=np.uint8)[None, :, None], h, 0).repeat(3, 2)
+        for _ in range(6):
+            x, y = rng.integers(0, w - 60), rng.integers(0, h - 60)
+            img[y : y + 60, x : x + 60] = rng.integers(0, 255, 3)
+    ok, buf = cv2.imencode(".jpg", img)
+    assert ok
+    return "data:image/jpeg;base64," + base64.b64encode(buf.tobytes()).decode()

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import json
 
-import pytest
 
 from navharness import registry
 from navharness.harness import AsyncEpisodeEnv, EpisodeContext

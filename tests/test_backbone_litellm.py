@@ -3,60 +3,26 @@
 from __future__ import annotations
 
 import asyncio
-import base64
 import glob
 import json
 import os
 import subprocess
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
-import cv2
-import numpy as np
 import pytest
 from aiohttp import web
 from omegaconf import OmegaConf
 
 from navharness import registry, tokens
-from navharness.backbone import BackboneError, Completion
+from navharness.backbone import BackboneError
 from navharness.plugins.backbones.litellm import LiteLLMConfig, normalise_usage
 from navharness.serve import serve_in_background
-from navharness.usage import Usage
+
+from fakes import jpeg_url  # noqa: F401  (also registers backbone=echo_test)
 
 
-@dataclass
-class EchoConfig:
-    name: str = "echo_test"
-
-
-class EchoBackbone:
-    """Deterministic: the reply describes the request; with tools it calls the first one."""
-
-    model = "echo_test"
-
-    async def complete(self, messages, *, tools=None, temperature=None, seed=None):
-        last = messages[-1]["content"]
-        parts = last if isinstance(last, list) else [{"type": "text", "text": last}]
-        text = " ".join(p.get("text", "") for p in parts if p.get("type") == "text")
-        reply = json.dumps({"n": len(messages), "last": text[:40], "temperature": temperature, "seed": seed})
-        calls = []
-        if tools:
-            fn = {"name": tools[0]["function"]["name"], "arguments": json.dumps({"n": len(messages)})}
-            calls = [{"id": "call_0", "type": "function", "function": fn}]
-        return Completion(text=reply, usage=Usage(), model=self.model, tool_calls=calls)
-
-    async def aclose(self):
-        pass
-
-
-registry.register("backbone", "echo_test", config=EchoConfig)(lambda cfg: EchoBackbone())
-
-
-def jpeg_url(seed: int = 0, w: int = 640, h: int = 480) -> str:
-    img = np.random.default_rng(seed).integers(0, 255, (h, w, 3), dtype=np.uint8)
-    return "data:image/jpeg;base64," + base64.b64encode(cv2.imencode(".jpg", img)[1].tobytes()).decode()
 
 
 def user(text: str, *images: str) -> dict:

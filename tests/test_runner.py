@@ -9,7 +9,7 @@ from omegaconf import OmegaConf
 
 from navharness.registry import ConfigError
 from navharness.results import read_jsonl
-from navharness.runner import RunConfig, run_job, summarize, validate
+from navharness.runner import run_job, summarize, validate
 
 import fakes  # noqa: F401  (registers env=line)
 

@@ -11,7 +11,6 @@ import signal
 import subprocess
 import sys
 import time
-from dataclasses import dataclass
 
 import aiohttp
 import cv2
@@ -19,53 +18,11 @@ import numpy as np
 import pytest
 
 from navharness import registry, tokens
-from navharness.backbone import Completion
 from navharness.serve import FAULTS, FaultPlan, main, serve_in_background, start_server
-from navharness.usage import Usage
+
+from fakes import jpeg_url  # noqa: F401  (also registers backbone=echo_test)
 
 
-@dataclass
-class EchoConfig:
-    name: str = "echo_test"
-
-
-class EchoBackbone:
-    """Deterministic: the reply describes the request; with tools it calls the first one."""
-
-    model = "echo_test"
-
-    async def complete(self, messages, *, tools=None, temperature=None, seed=None):
-        last = messages[-1]["content"]
-        parts = last if isinstance(last, list) else [{"type": "text", "text": last}]
-        text = " ".join(p.get("text", "") for p in parts if p.get("type") == "text")
-        images = sum(p.get("type") == "image_url" for m in messages for p in (m["content"] if isinstance(m["content"], list) else []))
-        reply = json.dumps({"n_messages": len(messages), "images": images, "last": text[:40], "temperature": temperature, "seed": seed})
-        calls = []
-        if tools:
-            name = tools[0]["function"]["name"]
-            calls = [{"id": "call_0", "type": "function", "function": {"name": name, "arguments": json.dumps({"n": len(messages)})}}]
-        return Completion(text=reply, usage=Usage(), model=self.model, tool_calls=calls)
-
-    async def aclose(self):
-        pass
-
-
-registry.register("backbone", "echo_test", config=EchoConfig)(lambda cfg: EchoBackbone())
-
-
-def jpeg_url(w: int = 640, h: int = 480, seed: int = 0, noise: bool = True) -> str:
-    """A JPEG data URL: noise (large, ~0.5 MB at 640x480) or a camera-like frame (~30 KB)."""
-    rng = np.random.default_rng(seed)
-    if noise:
-        img = rng.integers(0, 255, (h, w, 3), dtype=np.uint8)
-    else:
-        img = np.repeat(np.linspace(40, 220, w, dtype=np.uint8)[None, :, None], h, 0).repeat(3, 2)
-        for _ in range(6):
-            x, y = rng.integers(0, w - 60), rng.integers(0, h - 60)
-            img[y : y + 60, x : x + 60] = rng.integers(0, 255, 3)
-    ok, buf = cv2.imencode(".jpg", img)
-    assert ok
-    return "data:image/jpeg;base64," + base64.b64encode(buf.tobytes()).decode()
 
 
 def user(text: str, *images: str, detail: str | None = None) -> dict:
@@ -292,7 +249,7 @@ def _serve_subprocess(cmd: list[str], cwd: str | None = None):
 def test_main_in_a_subprocess():
     """The whole CLI cycle: bind a free port, print it first, serve, stop cleanly on SIGTERM."""
     code = (
-        "import sys, tests.test_serve; from navharness.serve import main;"
+        "import sys; sys.path.insert(0, 'tests'); import fakes; from navharness.serve import main;"
         "sys.exit(main(['--backbone', 'echo_test', '--port', '0', '--latency-ms', '1']))"
     )
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
