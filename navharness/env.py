@@ -12,9 +12,53 @@ keep running meanwhile.
 
 from __future__ import annotations
 
-from typing import Protocol, Sequence
+from dataclasses import dataclass
+from typing import Callable, Protocol, Sequence
 
 from navharness.types import Action, Episode, ExecutionRecord, Observation, Pose
+
+
+@dataclass
+class MoveCounter:
+    """N_move against the movement budget, and whether the episode has ended."""
+
+    move_budget: int
+    moves: int = 0
+    stopped: bool = False
+    terminated: bool = False
+
+    def __post_init__(self) -> None:
+        self.terminated = self.terminated or self.move_budget <= 0
+
+
+def execute_batch(actions: Sequence[Action | str], counter: MoveCounter, move: Callable[[Action], bool]) -> ExecutionRecord:
+    """The batch semantics every environment shares (the paper's realized prefix a^exec).
+
+    Primitives run in order through `move` (which returns True when a FORWARD was blocked).
+    STOP ends the episode and costs no budget; nothing runs after it. The move that uses up
+    the budget ends the episode at once, so a STOP after it, in this batch or a later one,
+    never runs.
+    """
+    requested = [Action(a) for a in actions]
+    executed: list[Action] = []
+    collisions: list[int] = []
+    reason = "the episode is over" if counter.terminated else ""
+    for action in requested:
+        if counter.terminated:
+            break
+        executed.append(action)
+        if action is Action.STOP:
+            counter.stopped = counter.terminated = True
+            reason = "stopped" if len(executed) == len(requested) else "stopped (primitives after STOP are not executed)"
+            break
+        if move(action) and action is Action.FORWARD:
+            collisions.append(len(executed) - 1)
+        counter.moves += 1
+        if counter.moves >= counter.move_budget:
+            counter.terminated = True
+            reason = "movement budget exhausted"
+    return ExecutionRecord(requested, executed, collisions, counter.moves, counter.move_budget - counter.moves,
+                           stopped=counter.stopped, terminated=counter.terminated, reason=reason)
 
 
 class EpisodeEnv(Protocol):

@@ -11,9 +11,10 @@ import cv2
 import numpy as np
 
 from navharness.backbone import Completion
+from navharness.env import MoveCounter, execute_batch
 from navharness.metrics import vlnce_metrics
 from navharness.registry import register
-from navharness.types import Action, Episode, ExecutionRecord, Observation, Pose
+from navharness.types import Action, Episode, Observation, Pose
 from navharness.usage import Usage
 
 
@@ -45,33 +46,21 @@ class LineEpisode:
     def reset(self) -> Observation:
         if self.episode.episode_id == self.cfg.fail_episode:
             raise RuntimeError("scene failed to load")
-        self.x, self.heading, self.moves, self.stopped = 0.0, 0.0, 0, False
+        self.x, self.heading = 0.0, 0.0
+        self.counter = MoveCounter(self.move_budget)
         self.positions = [(0.0, 0.0, 0.0)]
         return self._obs()
 
     def step(self, actions):
         self.steps_log.append(list(actions))
-        executed, collisions, reason = [], [], ""
-        for a in actions:
-            if self.stopped or self.moves >= self.move_budget:
-                break
-            executed.append(a)
-            if a is Action.STOP:
-                self.stopped = True
-                break
-            self.moves += 1
-            if a is Action.FORWARD:
-                if self.x + 0.25 > self.cfg.wall_x:
-                    collisions.append(len(executed) - 1)
-                else:
-                    self.x += 0.25
-            self.positions.append((self.x, 0.0, 0.0))
-        if self.moves >= self.move_budget and not self.stopped:
-            reason = "movement budget exhausted"
-        record = ExecutionRecord(list(actions), executed, collisions, self.moves, self.move_budget - self.moves,
-                                 stopped=self.stopped, terminated=self.stopped or self.moves >= self.move_budget,
-                                 reason=reason)
-        return self._obs(), record
+        return self._obs(), execute_batch(actions, self.counter, self._move)
+
+    def _move(self, action) -> bool:
+        blocked = action is Action.FORWARD and self.x + 0.25 > self.cfg.wall_x
+        if action is Action.FORWARD and not blocked:
+            self.x += 0.25
+        self.positions.append((self.x, 0.0, 0.0))
+        return blocked
 
     def pose(self) -> Pose:
         return Pose((self.x, 0.0, 0.0), self.heading)
@@ -83,7 +72,7 @@ class LineEpisode:
         return Action.FORWARD if self.x < self.cfg.goal_x else Action.STOP
 
     def evaluate(self):
-        return vlnce_metrics(self.positions, self.stopped, lambda p: abs(self.cfg.goal_x - p[0]),
+        return vlnce_metrics(self.positions, self.counter.stopped, lambda p: abs(self.cfg.goal_x - p[0]),
                              [(0.0, 0, 0), (self.cfg.goal_x, 0, 0)])
 
     def close(self):

@@ -237,10 +237,10 @@ def test_habitat_vlnce_stop_ends_the_batch_and_costs_nothing(data):
     _, rec = ep.step([F, S, F])
     assert rec.executed == [F, S]
     assert api.sims[0].steps == [1]  # STOP is never sent to the simulator
-    assert rec.stopped and rec.terminated and "STOP" in rec.reason
+    assert rec.stopped and rec.terminated and "stopped" in rec.reason
     assert rec.moves_used == 1 and rec.moves_left == 499
     _, again = ep.step([F])
-    assert again.executed == [] and again.terminated and "already over" in again.reason
+    assert again.executed == [] and again.terminated and "the episode is over" in again.reason
     assert api.sims[0].steps == [1]
 
 
@@ -250,7 +250,7 @@ def test_habitat_vlnce_budget_within_and_across_batches(data):
     assert first.moves_left == 2 and not first.terminated
     _, second = ep.step([R, R, R, S])
     assert second.executed == [R, R]  # the budget ends the episode before the STOP
-    assert second.terminated and not second.stopped and "budget of 5" in second.reason
+    assert second.terminated and not second.stopped and "movement budget exhausted" in second.reason
     assert second.moves_used == 5 and second.moves_left == 0
     assert ep.evaluate()["sr"] == 0.0
 

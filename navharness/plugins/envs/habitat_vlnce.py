@@ -26,6 +26,7 @@ import numpy as np
 from omegaconf import open_dict, read_write
 
 from navharness.metrics import vlnce_metrics
+from navharness.env import MoveCounter, execute_batch
 from navharness.registry import ConfigError, register
 from navharness.types import Action, Episode, ExecutionRecord, Observation, Pose
 from navharness.vlnce import load_episodes, load_ground_truth
@@ -198,9 +199,7 @@ class HabitatVLNCEEpisode:
         self._distances: list[float] = []  # geodesic to the nearest goal, per position
         self._poses: list[Pose] = []
         self._obs: Observation | None = None
-        self._moves = 0
-        self._stopped = False
-        self._terminated = False
+        self._counter = MoveCounter(self.move_budget)
         self._closed = False
 
     # the agent's view
@@ -211,7 +210,7 @@ class HabitatVLNCEEpisode:
         # get_observations_at also clears previous_step_collided (no step was taken)
         raw = self._sim.get_observations_at()
         self._positions, self._distances, self._poses = [], [], []
-        self._moves, self._stopped, self._terminated = 0, False, False
+        self._counter = MoveCounter(self.move_budget)
         self._record_pose()
         self._obs = self._observation(raw)
         return self._obs
@@ -219,43 +218,15 @@ class HabitatVLNCEEpisode:
     def step(self, actions: Sequence[Action]) -> tuple[Observation, ExecutionRecord]:
         if self._obs is None:
             raise RuntimeError("step() before reset()")
-        requested = [Action(a) for a in actions]
-        executed: list[Action] = []
-        collisions: list[int] = []
-        reason = ""
-        if self._terminated:
-            reason = "the episode is already over"
-        for action in requested:
-            if self._terminated:
-                break
-            if action is Action.STOP:
-                executed.append(action)
-                self._stopped = self._terminated = True
-                reason = "episode ended by STOP"
-                break
-            raw = self._sim.step(ACTION_IDS[action])
-            self._moves += 1
-            executed.append(action)
-            if action is Action.FORWARD and self._sim.previous_step_collided:
-                collisions.append(len(executed) - 1)
-            self._record_pose()
-            self._obs = self._observation(raw)
-            if self._moves >= self.move_budget:
-                # VLN-CE ends an episode at 500 actions with STOP counted as one; ending
-                # right at the last move (a later STOP is not executed) keeps that count.
-                self._terminated = True
-                reason = f"movement budget of {self.move_budget} exhausted; the episode is over"
-        record = ExecutionRecord(
-            requested=requested,
-            executed=executed,
-            collisions=collisions,
-            moves_used=self._moves,
-            moves_left=self.move_budget - self._moves,
-            stopped=self._stopped,
-            terminated=self._terminated,
-            reason=reason,
-        )
-        return self._obs, record
+        # VLN-CE ends an episode at 500 actions with STOP counted as one; ending right at the
+        # last move (a later STOP is not executed) keeps that count.
+        return self._obs, execute_batch(actions, self._counter, self._move)
+
+    def _move(self, action: Action) -> bool:
+        raw = self._sim.step(ACTION_IDS[action])
+        self._record_pose()
+        self._obs = self._observation(raw)
+        return bool(self._sim.previous_step_collided)
 
     def pose(self) -> Pose:
         return self._poses[-1] if self._poses else self._current_pose()
@@ -280,7 +251,7 @@ class HabitatVLNCEEpisode:
         lookup = {tuple(p): d for p, d in zip(self._positions, self._distances)}
         return vlnce_metrics(
             self._positions,
-            self._stopped,
+            self._counter.stopped,
             lambda p: lookup[tuple(p)],
             self._reference,
             start_distance=self._distances[0],

@@ -11,6 +11,7 @@ from navharness.plugins.envs.embedded.episodes import PATH_RANGE, SPLIT_HOUSES, 
 from navharness.plugins.envs.embedded.geodesic import Geodesic, GoalField
 from navharness.plugins.envs.embedded.house import House
 from navharness.plugins.envs.embedded.oracle import STOP_DISTANCE, oracle_action, quaternion_to_heading
+from navharness.env import MoveCounter, execute_batch
 from navharness.registry import ConfigError, register
 from navharness.types import Action, Episode, ExecutionRecord, Observation, Pose
 
@@ -113,9 +114,7 @@ class EmbeddedEpisodeEnv:
         self._x, _, self._z = (float(v) for v in self.episode.start_position)
         self._heading = quaternion_to_heading(self.episode.start_rotation)
         self._poses = [self.pose()]
-        self._moves = 0
-        self._stopped = False
-        self._terminated = self.move_budget == 0
+        self._counter = MoveCounter(self.move_budget)
         self._collisions = 0
 
     # -- agent side ---------------------------------------------------------------------------
@@ -124,38 +123,14 @@ class EmbeddedEpisodeEnv:
         return self._observe()
 
     def step(self, actions: Sequence[Action | str]) -> tuple[Observation, ExecutionRecord]:
-        requested = [Action(a) for a in actions]
-        executed: list[Action] = []
-        collisions: list[int] = []
-        reason = ""
-        if self._terminated:
-            reason = "the episode is over"
-        for a in requested if not self._terminated else []:
-            if self._moves >= self.move_budget:  # exhausted: the episode ends at once, STOP included
-                self._terminated = True
-                reason = "movement budget exhausted"
-                break
-            if a == Action.STOP:
-                executed.append(a)
-                self._stopped = self._terminated = True
-                reason = "stopped" if len(executed) == len(requested) else "stopped (primitives after STOP are not executed)"
-                break
-            (self._x, self._z), self._heading, blocked = self._owner.world.act(self.house, (self._x, self._z), self._heading, a)
-            if blocked:
-                collisions.append(len(executed))
-                self._collisions += 1
-            executed.append(a)
-            self._moves += 1
-            self._poses.append(self.pose())
-        if not self._terminated and self._moves >= self.move_budget:
-            # The last budgeted move ends the episode: a later STOP, in this batch or the next, never runs.
-            self._terminated = True
-            reason = reason or "movement budget exhausted"
-        record = ExecutionRecord(
-            requested=requested, executed=executed, collisions=collisions, moves_used=self._moves,
-            moves_left=self.move_budget - self._moves, stopped=self._stopped, terminated=self._terminated, reason=reason,
-        )
-        return self._observe(), record
+        record = execute_batch(actions, self._counter, self._move)
+        self._collisions += len(record.collisions)
+        return self._observe(), record  # one render per batch: intermediate poses need no image
+
+    def _move(self, action: Action) -> bool:
+        (self._x, self._z), self._heading, blocked = self._owner.world.act(self.house, (self._x, self._z), self._heading, action)
+        self._poses.append(self.pose())
+        return blocked
 
     def _observe(self) -> Observation:
         rgb, depth = self._owner.world.observe(self.house, (self._x, self._z), self._heading, self._depth)
@@ -171,7 +146,7 @@ class EmbeddedEpisodeEnv:
 
     def oracle_action(self) -> Action:
         """Next primitive on the geodesic shortest path; STOP within 0.5 m of the goal."""
-        if self._terminated:
+        if self._counter.terminated:
             return Action.STOP
         return oracle_action(self.house, self.field, self._x, self._z, self._heading, self.forward_meters,
                              self.turn_degrees, STOP_DISTANCE)
@@ -182,7 +157,7 @@ class EmbeddedEpisodeEnv:
     def evaluate(self) -> dict[str, float]:
         positions = [list(p.position) for p in self._poses]
         reference = self.gt["locations"] if self.gt else self.episode.reference_path
-        metrics = vlnce_metrics(positions, self._stopped, self.field.distance, reference,
+        metrics = vlnce_metrics(positions, self._counter.stopped, self.field.distance, reference,
                                 success_distance=self._success)
         metrics["collisions"] = float(self._collisions)
         return metrics
