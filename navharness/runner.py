@@ -126,9 +126,9 @@ async def run_job(cfg: DictConfig, out_dir: str, plugins: Plugins | None = None,
         harness = registry.build("harness", cfg.harness)
         if hasattr(harness, "check"):  # combinations a harness cannot run, before any episode
             harness.check(memory, verifier)
+        selected = {str(e.episode_id) for e in episodes}
         todo = [e for e in episodes if str(e.episode_id) not in done]
-        progress = Progress(len(episodes), [r for r in done.values() if str(r["episode_id"]) in {str(e.episode_id) for e in episodes}],
-                            enabled=run.progress)
+        progress = Progress(len(episodes), [r for i, r in done.items() if i in selected], enabled=run.progress)
         semaphore = asyncio.Semaphore(run.concurrency)
 
         async def one(episode):
@@ -141,7 +141,6 @@ async def run_job(cfg: DictConfig, out_dir: str, plugins: Plugins | None = None,
 
         await asyncio.gather(*(one(e) for e in todo))
         progress.close()
-        selected = {str(e.episode_id) for e in episodes}
         records = [r for r in files.episodes() if str(r["episode_id"]) in selected]
         summary = summarize(records, {"choices": {k: cfg[k].get("name") for k in registry.KINDS}})
         files.write_summary(summary)
