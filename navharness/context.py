@@ -8,6 +8,7 @@ every other mention says "not attached".
 
 from __future__ import annotations
 
+from functools import lru_cache
 from pathlib import Path
 from string import Template
 from typing import Any
@@ -18,9 +19,14 @@ from navharness.types import ExecutionEvent, Feedback, Goal, HistoryEntry, Memor
 PROMPTS = Path(__file__).parent / "prompts"
 
 
+@lru_cache(maxsize=None)
+def _template(name: str) -> Template:
+    return Template((PROMPTS / f"{name}.md").read_text())
+
+
 def load_prompt(name: str, **values: Any) -> str:
-    """A prompt template from navharness/prompts/NAME.md with $placeholders filled."""
-    return Template((PROMPTS / f"{name}.md").read_text()).safe_substitute(**values).strip()
+    """A prompt template from navharness/prompts/NAME.md (read once) with $placeholders filled."""
+    return _template(name).safe_substitute(**values).strip()
 
 
 def describe_entry(entry: HistoryEntry) -> str:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol, Sequence
 
 from navharness.env import EpisodeEnv
+from navharness.images import encode_jpeg
 from navharness.types import Action, Episode, ExecutionRecord, Observation, Pose
 
 if TYPE_CHECKING:
@@ -22,11 +23,16 @@ if TYPE_CHECKING:
 
 
 class AsyncEpisodeEnv:
-    """Runs a synchronous EpisodeEnv on the environment's own executor thread."""
+    """Runs a synchronous EpisodeEnv on the environment's own executor thread.
+
+    A harness that sends frames to a model sets `jpeg_quality`: each observation is then
+    JPEG-encoded right there, on the env thread, off the event loop that serves model calls.
+    """
 
     def __init__(self, env: EpisodeEnv, executor: Executor | None):
         self._env = env
         self._executor = executor
+        self.jpeg_quality: int | None = None
         self.episode = env.episode
         self.turn_degrees = env.turn_degrees
         self.forward_meters = env.forward_meters
@@ -37,11 +43,23 @@ class AsyncEpisodeEnv:
             return fn(*args)
         return await asyncio.get_running_loop().run_in_executor(self._executor, fn, *args)
 
+    def _encoded(self, obs: Observation) -> Observation:
+        if self.jpeg_quality is not None and obs.jpeg is None:
+            obs.jpeg = encode_jpeg(obs.rgb, self.jpeg_quality)
+        return obs
+
+    def _reset(self) -> Observation:
+        return self._encoded(self._env.reset())
+
+    def _step(self, actions: list[Action]) -> tuple[Observation, ExecutionRecord]:
+        obs, record = self._env.step(actions)
+        return self._encoded(obs), record
+
     async def reset(self) -> Observation:
-        return await self._call(self._env.reset)
+        return await self._call(self._reset)
 
     async def step(self, actions: Sequence[Action]) -> tuple[Observation, ExecutionRecord]:
-        return await self._call(self._env.step, list(actions))
+        return await self._call(self._step, list(actions))
 
     async def pose(self) -> Pose:
         return await self._call(self._env.pose)

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from navharness.types import Observation
+
 
 @dataclass
 class ImagePolicy:
@@ -34,6 +36,13 @@ class Frame:
         return "data:image/jpeg;base64," + base64.b64encode(self.jpeg).decode("ascii")
 
 
+def encode_jpeg(rgb: np.ndarray, quality: int) -> bytes:
+    ok, buf = cv2.imencode(".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, quality])
+    if not ok:
+        raise ValueError("could not encode observation as JPEG")
+    return buf.tobytes()
+
+
 class FrameArchive:
     """All frames of one episode, by index; encoding happens once, in `add`."""
 
@@ -42,11 +51,10 @@ class FrameArchive:
         self.frames: list[Frame] = []
         self._urls: dict[int, str] = {}
 
-    def add(self, rgb: np.ndarray) -> int:
-        ok, buf = cv2.imencode(".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality])
-        if not ok:
-            raise ValueError("could not encode observation as JPEG")
-        frame = Frame(len(self.frames), buf.tobytes(), rgb.shape[1], rgb.shape[0])
+    def add(self, obs: Observation) -> int:
+        """Archive an observation; uses its JPEG if the env thread already encoded it."""
+        jpeg = obs.jpeg if obs.jpeg is not None else encode_jpeg(obs.rgb, self.jpeg_quality)
+        frame = Frame(len(self.frames), jpeg, obs.rgb.shape[1], obs.rgb.shape[0])
         self.frames.append(frame)
         return frame.index
 

@@ -20,6 +20,8 @@ USAGE_KEYS = ("input_tokens", "cached_tokens", "cache_write_tokens", "output_tok
 
 def to_jsonable(value: Any) -> Any:
     """Dataclasses, enums and containers as plain JSON values."""
+    if value is None or type(value) in (str, int, float, bool):  # the common case, first
+        return value
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return {f.name: to_jsonable(getattr(value, f.name)) for f in dataclasses.fields(value)}
     if isinstance(value, enum.Enum):

@@ -21,8 +21,9 @@ from navharness.registry import ConfigError
 from navharness.recorder import to_jsonable
 
 
-def read_jsonl(path: Path, repair: bool = False) -> list[dict[str, Any]]:
+def read_jsonl(path: str | Path, repair: bool = False) -> list[dict[str, Any]]:
     """Records of a JSONL file. A torn last line is dropped (and cut from the file if `repair`)."""
+    path = Path(path)
     if not path.exists():
         return []
     data = path.read_bytes()

@@ -29,6 +29,7 @@ class Observation:
 
     rgb: np.ndarray
     depth: np.ndarray | None = None
+    jpeg: bytes | None = None  # the RGB as JPEG, when encoded on the env thread (AsyncEpisodeEnv.jpeg_quality)
 
 
 @dataclass

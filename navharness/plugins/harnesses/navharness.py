@@ -64,8 +64,9 @@ class NavHarness:
     async def run(self, ctx: EpisodeContext) -> HarnessResult:
         env, memory, verifier, recorder = ctx.env, ctx.memory, ctx.verifier, ctx.recorder
         frames = FrameArchive(self.cfg.jpeg_quality)
+        env.jpeg_quality = self.cfg.jpeg_quality  # encode on the env thread
         obs = await env.reset()
-        state = NavState(ctx.episode.instruction, frames, frames.add(obs.rgb), moves_left=env.move_budget)
+        state = NavState(ctx.episode.instruction, frames, frames.add(obs), moves_left=env.move_budget)
         agents = Agents(ctx.backbone, recorder, self.settings, turn_degrees=env.turn_degrees,
                         move_budget=env.move_budget, view=memory.view)
         ctx.frames = frames
@@ -79,7 +80,7 @@ class NavHarness:
             obs, record = await env.step(act.batch.actions)
             if act.batch.capped:
                 record.reason = (record.reason + "; " if record.reason else "") + f"batch cut to {self.cfg.max_batch} primitives"
-            before, after = state.current_frame, frames.add(obs.rgb)
+            before, after = state.current_frame, frames.add(obs)
             event = ExecutionEvent(state.t, state.goal, before, act.batch.actions, record, after, act.reasoning)
             state.recent.append(event)  # r^- = r + v_t
             state.current_frame, state.moves_left, state.terminated = after, record.moves_left, record.terminated

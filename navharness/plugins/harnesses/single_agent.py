@@ -85,7 +85,8 @@ class SingleAgent:
         env, recorder = ctx.env, ctx.recorder
         use_tools = self.cfg.tool_mode == "tools" or (self.cfg.tool_mode == "auto" and getattr(ctx.backbone, "supports_tools", False))
         frames = ctx.frames = FrameArchive(self.cfg.jpeg_quality)
-        first = frames.add((await env.reset()).rgb)
+        env.jpeg_quality = self.cfg.jpeg_quality  # encode on the env thread
+        first = frames.add(await env.reset())
         system = load_prompt("system", instruction=ctx.episode.instruction, turn_degrees=f"{env.turn_degrees:g}",
                              move_budget=env.move_budget)
         system += "\n\n" + load_prompt("single_agent", turn_degrees=f"{env.turn_degrees:g}", max_batch=self.cfg.max_batch)
@@ -157,7 +158,7 @@ class SingleAgent:
             terminated, stopped = record.terminated, record.stopped
             cut = call.tool != "stop" and len(call.actions) < call.n
             results.append((call, record.describe() + (f" (cut to {len(call.actions)})" if cut else "")))
-        frame = frames.add(obs.rgb) if obs is not None else len(frames) - 1  # no movement: same view
+        frame = frames.add(obs) if obs is not None else len(frames) - 1  # no movement: same view
         return self._turn(calls, results, use_tools, frames, frame), terminated, stopped
 
     def _turn(self, calls, results, use_tools, frames, frame) -> Turn:
