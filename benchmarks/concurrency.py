@@ -5,7 +5,9 @@
 Both runs happen in this process, one after the other, on the same episodes. An episode's
 critical path is its wall time when it runs alone (concurrency 1); the ideal wall time at
 concurrency c is the sum of critical paths / c (with N >= c), and
-efficiency = ideal wall / measured wall. Target: >= 0.85 at 16.
+efficiency = ideal wall / measured wall, the measured wall running from the first episode's
+start to the last one's end (set-up of the environment and backbone excluded). The server
+runs in its own process, as a provider would. Target: >= 0.85 at 16.
 """
 
 from __future__ import annotations
@@ -13,7 +15,6 @@ from __future__ import annotations
 import argparse
 import asyncio
 import tempfile
-import time
 
 from common import compose_config, serve_subprocess
 
@@ -30,10 +31,11 @@ async def measure(args) -> None:
         for c in (1, args.concurrency):
             out = tempfile.mkdtemp(prefix=f"nh-conc{c}-")
             cfg = compose_config(base + [f"run.concurrency={c}"])
-            started = time.perf_counter()
             await run_job(cfg, out)
-            wall = time.perf_counter() - started
-            results[c] = (wall, {e["episode_id"]: e["duration_s"] for e in read_jsonl(f"{out}/episodes.jsonl")})
+            episodes = read_jsonl(f"{out}/episodes.jsonl")
+            # the episodes' wall: first start to last end (environment and backbone set-up excluded)
+            wall = max(e["started_at"] + e["duration_s"] for e in episodes) - min(e["started_at"] for e in episodes)
+            results[c] = (wall, {e["episode_id"]: e["duration_s"] for e in episodes})
         wall1, paths = results[1]
         wall_c, _ = results[args.concurrency]
         ideal = sum(paths.values()) / min(args.concurrency, len(paths))

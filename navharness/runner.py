@@ -160,7 +160,7 @@ async def run_episode(episode, environment, env_thread, backbone, memory, verifi
     loop = asyncio.get_running_loop()
     attempt_id = uuid.uuid4().hex[:12]
     recorder = EpisodeRecorder(str(episode.episode_id), attempt_id, files.write_call)
-    started = time.perf_counter()
+    started, started_at = time.perf_counter(), time.time()
     status, error, result, metrics, poses, env = "ok", None, None, {}, [], None
     ctx = None
     try:
@@ -193,6 +193,7 @@ async def run_episode(episode, environment, env_thread, backbone, memory, verifi
         "tokens": {k: v for k, v in totals.items() if k not in ("by_role", "input_per_decision")},
         "tokens_by_role": totals["by_role"],
         "input_per_decision": totals["input_per_decision"],
+        "started_at": round(started_at, 3),  # unix time: episodes' overlap shows the concurrency achieved
         "duration_s": round(time.perf_counter() - started, 3),
     }
     trace = {

@@ -6,9 +6,18 @@ the messages, and the attached camera images, read with OpenCV. It keeps no stat
 calls: what it needs from the past it reads back from the history, where its own earlier
 replies (goal texts, notes, memory summaries) come back as they would for a VLM.
 
+How it works: the instruction is parsed into steps (turn, go through a doorway into a room,
+walk up to a landmark, stop); the Goal Agent hands them out one at a time as "Step i of n"
+goal texts; the Visuomotor Agent finds the step's target in the current view (the colour of
+the named room at the horizon, a doorway's jambs where its wall meets the floor, a landmark
+by its colour signature) and walks there with the floor ahead kept clear; the Verify Agent
+checks the outcome on the new view; the Memory Agent keeps the list of steps done.
+
 Modules: appearance (what rooms and landmarks look like), instructions (the instruction
-grammar), vision (one image), requests (one request), goals (goal texts and progress),
-policy (movements and verdicts), roles (one reply per role).
+grammar), vision (one image: walls, depth, free floor, landmarks), doorways (where a gap in
+the walls is), requests (one request: role, history, images), goals (goal texts and
+progress), moves (turning, walking, getting unstuck), steps (the Visuomotor decision per
+kind of step), verdicts (the Verify decision), roles (one reply per role).
 """
 
 from __future__ import annotations

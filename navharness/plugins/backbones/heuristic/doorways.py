@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -37,11 +38,6 @@ class Opening:
         return ((a[0] + b[0]) / 2, (a[1] + b[1]) / 2)
 
     @property
-    def width(self) -> float | None:
-        a, b = self.jambs
-        return None if a is None or b is None else math.dist(a, b)
-
-    @property
     def normal(self) -> tuple[float, float] | None:
         """Unit vector through the doorway, pointing away from the agent."""
         a, b = self.jambs
@@ -57,6 +53,12 @@ class Opening:
 
 
 DOOR_WIDTH = 1.3  # metres, typical (doorways are 1.15-1.4 m wide)
+
+
+class WallLine(NamedTuple):
+    point: tuple[float, float]  # a point on the wall's foot
+    direction: tuple[float, float]  # unit vector along it
+    depth: float  # forward distance where the fit started (next to the doorway)
 
 
 def openings(view: View, colour: int, here: int = -1, min_width: int = 2) -> list[Opening]:
@@ -77,10 +79,10 @@ def openings(view: View, colour: int, here: int = -1, min_width: int = 2) -> lis
         beyond = float(np.median(inside)) if len(inside) else view.nearest_floor
         # The wall holding the doorway is nearer than what is seen through it.
         known = [(line, edge, step) for line, (edge, step) in zip(lines, sides)
-                 if line is not None and line[2] < beyond - 0.3]
+                 if line is not None and line.depth < beyond - 0.3]
         jambs: list[tuple[float, float] | None] = [None, None]
         if known:
-            line, edge, step = min(known, key=lambda k: k[0][2])  # the nearer wall
+            line, edge, step = min(known, key=lambda k: k[0].depth)  # the nearer wall
             boundary = edge + (1 if step > 0 else 0)  # the column boundary between run and wall
             near = _ray_meets_line(view, boundary, line)
             if near is not None:
@@ -90,9 +92,9 @@ def openings(view: View, colour: int, here: int = -1, min_width: int = 2) -> lis
     return out
 
 
-def _wall_line(view: View, start: int, step: int) -> tuple[tuple[float, float], tuple[float, float], float] | None:
-    """The wall whose foot runs from column `start` outward: (point, unit direction, depth at
-    start), fitted to its foot points until a corner or a jump; None if not enough is seen."""
+def _wall_line(view: View, start: int, step: int) -> WallLine | None:
+    """The wall whose foot runs from column `start` outward, fitted to its foot points until
+    a corner or a jump; None if not enough of it is seen."""
     if not 0 <= start < view.w or view.base[start] >= view.h:
         return None
     colour = view.wall[start]
@@ -110,11 +112,12 @@ def _wall_line(view: View, start: int, step: int) -> tuple[tuple[float, float], 
     mean = a.mean(0)
     _, _, vt = np.linalg.svd(a - mean)
     d = vt[0] / np.linalg.norm(vt[0])
-    return (float(mean[0]), float(mean[1])), (float(d[0]), float(d[1])), pts[0][1]
+    return WallLine((float(mean[0]), float(mean[1])), (float(d[0]), float(d[1])), pts[0][1])
 
 
-def _ray_meets_line(view: View, column: float, line) -> tuple[float, float] | None:
-    (px, pz), (dx, dz), _ = line
+def _ray_meets_line(view: View, column: float, line: WallLine) -> tuple[float, float] | None:
+    """Where the ray through a (continuous) column meets the wall line."""
+    (px, pz), (dx, dz) = line.point, line.direction
     rx, rz = (column - view.w / 2) / view.f, 1.0
     den = rx * dz - rz * dx
     if abs(den) < 1e-6:
@@ -123,10 +126,10 @@ def _ray_meets_line(view: View, column: float, line) -> tuple[float, float] | No
     return (t * rx, t * rz) if t > 0.2 else None
 
 
-def _along_line(point: tuple[float, float], line, distance: float, toward: float) -> tuple[float, float]:
+def _along_line(point: tuple[float, float], line: WallLine, distance: float, toward: float) -> tuple[float, float]:
     """The point `distance` along the wall line from `point`, on the side of the run (the
     side whose bearing differs from the boundary's in the sign of `toward`)."""
-    _, (dx, dz), _ = line
+    dx, dz = line.direction
     for sign in (1.0, -1.0):
         q = (point[0] + sign * dx * distance, point[1] + sign * dz * distance)
         change = math.degrees(math.atan2(q[0], q[1]) - math.atan2(point[0], point[1]))

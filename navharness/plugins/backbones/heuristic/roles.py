@@ -178,5 +178,5 @@ def reply(req: Request, camera: Camera) -> dict[str, Any]:
     view = current_view(req, camera) if needs_view else None
     handler = HANDLERS.get(req.role)
     if handler is None:
-        return {"answer": "I can only answer the navigation agents' requests.", "colours": COLOURS}
+        return {"answer": "This backbone only answers the navigation agents' requests."}
     return handler(req, route, view)

@@ -79,7 +79,11 @@ def _act_explore(ctx: Context) -> Plan:
 def _act_room(ctx: Context) -> Plan:
     step, view = ctx.step, ctx.view
     colour = ctx.colour(step.room)
-    name = f"the {step.room} ({COLOURS[colour] if colour >= 0 else '?'} walls)"
+    if colour < 0:  # a room this backbone does not know the look of: follow the open floor
+        plan = walk_on(ctx, 3.0, f"[walk] toward the {step.room or 'next room'}, whose walls I cannot tell")
+        plan.completes = ctx.walked() >= 3.0
+        return plan
+    name = f"the {step.room} ({COLOURS[colour]} walls)"
     here = ctx.colour(step.came_from) if step.came_from else near_colour(view)
     doors = [o for o in openings(view, colour, here if here != colour else -1) if o.right - o.left >= 2]
     if colour >= 0 and view.fraction(colour) >= 0.85 and ctx.last_note.startswith("[through"):

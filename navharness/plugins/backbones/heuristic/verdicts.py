@@ -66,7 +66,9 @@ def _verdict(ctx: Context, done: bool, evidence: str, stuck: bool = False) -> Ju
 def _judge_room(ctx: Context, last: Event | None) -> Judgment:
     view, step = ctx.view, ctx.step
     colour = ctx.colour(step.room)
-    frac = view.fraction(colour) if colour >= 0 else 0.0
+    if colour < 0:
+        return _verdict(ctx, ctx.walked() >= 3.0, f"walked {ctx.walked():.1f} m toward the {step.room or 'next room'}")
+    frac = view.fraction(colour)
     went_through = last is not None and last.note.startswith("[through") and last.advanced >= 2
     inside = frac >= 0.85 or (went_through and frac >= 0.3)
     evidence = f"{step.room} walls cover {int(100 * frac)}% of the view" + (", after walking through the doorway" if went_through else "")
