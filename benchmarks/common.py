@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from contextlib import contextmanager
@@ -17,14 +18,21 @@ def compose_config(overrides: list[str]) -> DictConfig:
 
 @contextmanager
 def serve_subprocess(*flags: str):
-    """navharness-serve in its own process (as a real provider would be); yields its base URL."""
+    """navharness-serve in its own process (as a real provider would be); yields the process, with `.url`."""
     proc = subprocess.Popen([sys.executable, "-m", "navharness.serve", "--port", "0", *flags],
                             stdout=subprocess.PIPE, text=True)
     try:
         line = proc.stdout.readline()
         if "listening on" not in line:
             raise RuntimeError(f"navharness-serve did not start: {line!r}")
-        yield line.rsplit(" ", 1)[-1].strip()
+        proc.url = line.rsplit(" ", 1)[-1].strip()
+        yield proc
     finally:
         proc.terminate()
         proc.wait(timeout=10)
+
+
+def process_cpu_s(pid: int | None = None) -> float:
+    """User + system CPU seconds of a process so far (this one by default), from /proc."""
+    fields = open(f"/proc/{pid or 'self'}/stat").read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")

@@ -14,34 +14,38 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import os
 import tempfile
 
-from common import compose_config, serve_subprocess
+from common import compose_config, process_cpu_s, serve_subprocess
 
 from navharness.results import read_jsonl
 from navharness.runner import run_job
 
 
 async def measure(args) -> None:
-    with serve_subprocess("--latency-ms", str(args.latency_ms)) as url:
-        base = [f"env={args.env}", "backbone=vllm", "backbone.model=hosted_vllm/heuristic", f"backbone.api_base={url}",
+    with serve_subprocess("--latency-ms", str(args.latency_ms)) as server:
+        base = [f"env={args.env}", "backbone=vllm", "backbone.model=hosted_vllm/heuristic", f"backbone.api_base={server.url}",
                 f"backbone.concurrency={args.concurrency}", f"run.episodes={args.episodes}",
                 f"run.max_interactions={args.interactions}", "run.progress=false", "run.save_frames=false"]
         results = {}
         for c in (1, args.concurrency):
             out = tempfile.mkdtemp(prefix=f"nh-conc{c}-")
             cfg = compose_config(base + [f"run.concurrency={c}"])
+            cpu = process_cpu_s(), process_cpu_s(server.pid)
             await run_job(cfg, out)
+            cpu = process_cpu_s() - cpu[0], process_cpu_s(server.pid) - cpu[1]
             episodes = read_jsonl(f"{out}/episodes.jsonl")
             # the episodes' wall: first start to last end (environment and backbone set-up excluded)
             wall = max(e["started_at"] + e["duration_s"] for e in episodes) - min(e["started_at"] for e in episodes)
-            results[c] = (wall, {e["episode_id"]: e["duration_s"] for e in episodes})
-        wall1, paths = results[1]
-        wall_c, _ = results[args.concurrency]
+            results[c] = (wall, {e["episode_id"]: e["duration_s"] for e in episodes}, cpu)
+        wall1, paths, _ = results[1]
+        wall_c, _, (client_cpu, server_cpu) = results[args.concurrency]
         ideal = sum(paths.values()) / min(args.concurrency, len(paths))
         print(f"episodes: {len(paths)}, interactions per episode <= {args.interactions}, latency {args.latency_ms} ms")
         print(f"concurrency 1:  wall {wall1:7.2f} s  (sum of critical paths {sum(paths.values()):.2f} s)")
         print(f"concurrency {args.concurrency}: wall {wall_c:7.2f} s  ideal {ideal:.2f} s  efficiency {ideal / wall_c:.3f}")
+        print(f"  CPU during that run: navharness {client_cpu:.2f} s, server {server_cpu:.2f} s, on {os.cpu_count()} cores")
 
 
 def main() -> None:

@@ -37,11 +37,11 @@ def main() -> None:
     parser.add_argument("--env", default="embedded_rxr")
     args = parser.parse_args()
     results = {}
-    with serve_subprocess() as url:
+    with serve_subprocess() as server:
         for memory in ("none", "goal"):
             out = tempfile.mkdtemp(prefix=f"nh-context-{memory}-")
             cfg = compose_config([f"env={args.env}", f"memory={memory}", "backbone=vllm", "backbone.model=hosted_vllm/heuristic",
-                                  f"backbone.api_base={url}", f"run.episodes={args.episodes}", "run.progress=false",
+                                  f"backbone.api_base={server.url}", f"run.episodes={args.episodes}", "run.progress=false",
                                   f"run.max_interactions={args.interactions}", "run.save_frames=false"])
             asyncio.run(run_job(cfg, out))
             results[memory] = series(out)

@@ -98,7 +98,9 @@ def _import_litellm() -> Any:
 
         litellm.suppress_debug_info = True  # no "Give Feedback / Get Help" banners on stdout
         litellm.set_verbose = False
-        litellm.turn_off_message_logging = True
+        # Message logging stays on: no callbacks are registered, and its redaction deep-copies every
+        # request (frames included). Keys travel in headers, never in messages.
+        litellm.turn_off_message_logging = False
         litellm.redact_messages_in_exceptions = True
         litellm.disable_hf_tokenizer_download = True
         litellm.telemetry = False
