@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -214,7 +215,7 @@ def plot_trajectories(run: Run, out: Path, limit: int = 6) -> list[Path]:
 
 # -- viewer -----------------------------------------------------------------------------------
 
-VIEWER = (Path(__file__).parent / "viewer.html")
+VIEWER = Path(__file__).parent / "viewer.html"
 
 
 def write_viewer(run: Run, out: Path) -> Path:
@@ -240,8 +241,6 @@ def write_viewer(run: Run, out: Path) -> Path:
 
 
 def _relative(target: Path, start: Path) -> str:
-    import os
-
     return os.path.relpath(target.resolve(), start.resolve())
 
 
