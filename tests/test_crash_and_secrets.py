@@ -30,20 +30,17 @@ def lines(path: Path) -> list[dict]:
 @pytest.mark.parametrize("trial", range(3))
 def test_kill_9_then_resume_loses_and_duplicates_nothing(trial, tmp_path, embedded_data):
     run_dir = tmp_path / "run"
-    args = ["run.episodes=6", "run.concurrency=3", "run.max_interactions=6", "run.progress=false",
+    args = ["run.episodes=6", "run.concurrency=2", "run.max_interactions=12", "run.progress=false",
             f"env.data_dir={embedded_data}", f"hydra.run.dir={run_dir}", *SMALL_EMBEDDED]
     proc = cli(args, tmp_path)
-    rng = random.Random(trial)
+    # kill at a random point, counted in model calls (a full run makes about 150)
+    kill_after = random.Random(trial).randint(1, 60)
+    calls = run_dir / "calls.jsonl"
     deadline = time.monotonic() + 60
-    # kill at a random point: before any episode finished, or part way through
-    wanted = rng.choice([0, 1, 2, 3])
     while time.monotonic() < deadline and proc.poll() is None:
-        calls = run_dir / "calls.jsonl"
-        done = len((run_dir / "episodes.jsonl").read_text().splitlines()) if (run_dir / "episodes.jsonl").exists() else 0
-        if done >= wanted and calls.exists() and calls.stat().st_size > 0:
-            time.sleep(rng.uniform(0.0, 0.3))
+        if calls.exists() and calls.read_bytes().count(b"\n") >= kill_after:
             break
-        time.sleep(0.02)
+        time.sleep(0.005)
     assert proc.poll() is None, "the run finished before it could be killed"
     proc.send_signal(signal.SIGKILL)
     proc.wait()
