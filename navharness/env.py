@@ -93,6 +93,9 @@ class EpisodeEnv(Protocol):
 
 
 class Environment(Protocol):
+    """Optionally also `warm_up(episodes)`: one-time set-up (a renderer, a simulator, scenes) that
+    the runner calls on the env thread before the first episode, so no episode's time includes it."""
+
     def episodes(self) -> list[Episode]: ...
 
     def open(self, episode: Episode) -> EpisodeEnv: ...

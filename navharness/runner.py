@@ -120,6 +120,8 @@ async def run_job(cfg: DictConfig, out_dir: str, plugins: Plugins | None = None,
         environment = await loop.run_in_executor(env_thread, registry.build, "env", cfg.env)
         all_episodes = await loop.run_in_executor(env_thread, environment.episodes)
         episodes = select_episodes(all_episodes, run)
+        if hasattr(environment, "warm_up"):
+            await loop.run_in_executor(env_thread, environment.warm_up, [e for e in episodes if str(e.episode_id) not in done])
         backbone = registry.build("backbone", cfg.backbone)
         memory = registry.build("memory", cfg.memory)
         verifier = registry.build("verifier", cfg.verifier)

@@ -71,6 +71,16 @@ class EmbeddedEnvironment:
             self._geodesics[house.house_id] = Geodesic(house)
         return self._geodesics[house.house_id]
 
+    def warm_up(self, episodes: Sequence[Episode] = ()) -> None:
+        """Create the renderer and compile the houses of `episodes` before the first episode runs."""
+        from navharness.plugins.envs.embedded.world import GL_LOCK
+
+        with GL_LOCK:
+            for house_id in dict.fromkeys(e.scene_id for e in episodes):
+                if house_id in self.houses:
+                    self.world.activate(self.houses[house_id])
+            _ = self.world
+
     @property
     def world(self):
         if self._world is None:
