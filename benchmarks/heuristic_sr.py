@@ -16,41 +16,10 @@ import asyncio
 import json
 import tempfile
 import time
-from collections import defaultdict
-from dataclasses import dataclass
 
-from common import compose_config
+from common import HEURISTIC_CPU, compose_config
 
-from navharness import registry
-from navharness.plugins.backbones.heuristic.requests import read_request
 from navharness.runner import run_job
-
-CPU: dict[str, list[float]] = defaultdict(list)  # role -> seconds per call
-
-
-@dataclass
-class TimedConfig:
-    name: str = "timed_heuristic_sr"
-
-
-@registry.register("backbone", "timed_heuristic_sr", config=TimedConfig)
-class TimedHeuristic:
-    """The heuristic backbone, with the CPU time of each call recorded by role."""
-
-    def __init__(self, cfg):
-        self.inner = registry.build("backbone", {"name": "heuristic"})
-        self.model = self.inner.model
-        self.supports_tools = False
-
-    async def complete(self, messages, **kwargs):
-        started = time.thread_time()
-        completion = await self.inner.complete(messages, **kwargs)  # no awaits inside: all of it is CPU
-        CPU[read_request(messages).role].append(time.thread_time() - started)
-        return completion
-
-    async def aclose(self):
-        await self.inner.aclose()
-
 
 def percentile(values: list[float], q: float) -> float:
     values = sorted(values)
@@ -65,7 +34,7 @@ def main() -> None:
     out = tempfile.mkdtemp(prefix="nh-heuristic-")
     cfg = compose_config([f"run.episodes={args.episodes}", "run.concurrency=1", "run.progress=false",
                           "run.save_frames=false", *args.overrides])
-    cfg.backbone = {"name": "timed_heuristic_sr"}
+    cfg.backbone = {"name": "timed_heuristic"}
     started = time.perf_counter()
     asyncio.run(run_job(cfg, out))
     wall = time.perf_counter() - started
@@ -74,7 +43,7 @@ def main() -> None:
     print(f"{args.episodes} episodes in {wall:.1f} s ({' '.join(args.overrides) or 'defaults'}); run dir {out}")
     print("  ".join(f"{k.upper()} {nav[k]:.3f}" for k in ("sr", "osr", "spl", "ndtw") if k in nav))
     print(f"{'role':12s} {'calls':>6s} {'mean ms':>8s} {'p50':>6s} {'p95':>6s} {'max':>6s}")
-    for role, values in sorted(CPU.items()):
+    for role, values in sorted(HEURISTIC_CPU.items()):
         ms = [v * 1000 for v in values]
         print(f"{role:12s} {len(ms):6d} {sum(ms) / len(ms):8.2f} {percentile(ms, 0.5):6.2f} "
               f"{percentile(ms, 0.95):6.2f} {max(ms):6.2f}")

@@ -15,40 +15,10 @@ import argparse
 import asyncio
 import tempfile
 import time
-from dataclasses import dataclass
 
-from common import compose_config
+from common import HEURISTIC_CPU, compose_config
 
-from navharness import registry
 from navharness.runner import run_job
-
-BACKBONE_CPU = [0.0]
-
-
-@dataclass
-class TimedConfig:
-    name: str = "timed_heuristic"
-
-
-@registry.register("backbone", "timed_heuristic", config=TimedConfig)
-class TimedHeuristic:
-    """The heuristic backbone, with the CPU time of its calls counted apart."""
-
-    def __init__(self, cfg):
-        self.inner = registry.build("backbone", {"name": "heuristic"})
-        self.model = self.inner.model
-        self.supports_tools = False
-
-    async def complete(self, messages, **kwargs):
-        started = time.thread_time()
-        try:
-            return await self.inner.complete(messages, **kwargs)  # no awaits inside: all of it is backbone CPU
-        finally:
-            BACKBONE_CPU[0] += time.thread_time() - started
-
-    async def aclose(self):
-        await self.inner.aclose()
-
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -69,9 +39,10 @@ def main() -> None:
     episodes = read_jsonl(f"{out}/episodes.jsonl")
     decisions = sum(e["decisions"] for e in episodes)
     calls = sum(e["tokens"]["calls"] for e in episodes)
-    harness = loop_cpu - BACKBONE_CPU[0]
+    backbone_cpu = sum(sum(v) for v in HEURISTIC_CPU.values())
+    harness = loop_cpu - backbone_cpu
     print(f"episodes {len(episodes)}, decisions {decisions}, model calls {calls}, wall {wall:.2f} s")
-    print(f"event-loop thread CPU {loop_cpu * 1000:.1f} ms, of which backbone {BACKBONE_CPU[0] * 1000:.1f} ms")
+    print(f"event-loop thread CPU {loop_cpu * 1000:.1f} ms, of which backbone {backbone_cpu * 1000:.1f} ms")
     print(f"harness overhead: {harness / decisions * 1000:.2f} ms per decision ({harness / calls * 1000:.2f} ms per call)")
 
 
