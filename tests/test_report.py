@@ -37,6 +37,8 @@ def test_each_job_has_its_summary_and_offline_wandb_run(sweep):
         assert json.loads((job / "summary.json").read_text())["episodes"] == 2
         runs = list((job / "wandb").glob("offline-run-*"))
         assert len(runs) == 1 and any(runs[0].rglob("*.wandb"))  # one W&B run per job, inside the job dir
+        logged = [p.name for p in runs[0].rglob("*.png")]  # the context plot and trajectories went to W&B
+        assert any(n.startswith("context_evolution") for n in logged) and any(n.startswith("trajectory_") for n in logged)
 
 
 def test_report_writes_tables_figures_and_viewer(sweep, tmp_path):

@@ -36,6 +36,7 @@ class WandbConfig:
 class WandbLogger:
     def __init__(self, cfg: WandbConfig, out_dir: str = ".", config: dict | None = None, job_name: str = "default", group: str | None = None):
         self.cfg = cfg
+        self.out_dir = Path(out_dir)
         self.rows: list[list[Any]] = []
         self.run = None
         mode = cfg.mode or os.environ.get("WANDB_MODE") or ("online" if os.environ.get("WANDB_API_KEY") else "offline")
@@ -80,6 +81,17 @@ class WandbLogger:
 
         self._safely(lambda run: run.summary.update(flat("", summary)))
         self._safely(lambda run: run.log({"episodes": self._wandb.Table(columns=EPISODE_COLUMNS, data=self.rows)}))
+        self._safely(lambda run: self.log_images(self._figures()))
+
+    def _figures(self) -> dict[str, str]:
+        """The context-evolution plot and a few top-down trajectories of this job, as report draws them."""
+        from navharness.report import find_runs, plot_context, plot_trajectories
+
+        out = self.out_dir / "figures"
+        out.mkdir(exist_ok=True)
+        runs = find_runs(self.out_dir)
+        paths = [plot_context(runs, out)] + plot_trajectories(runs[0], out, limit=4)
+        return {f"figures/{p.stem}": str(p) for p in paths if p is not None}
 
     def log_images(self, images: dict[str, str]) -> None:
         """PNG figures by name (the report tool's context-evolution plot, trajectories)."""
