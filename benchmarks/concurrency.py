@@ -1,6 +1,6 @@
 """Concurrency efficiency: N episodes against navharness-serve with 200 ms latency, at concurrency 1 and 16.
 
-    python benchmarks/concurrency.py --episodes 16 --latency-ms 200 --interactions 4
+    python benchmarks/concurrency.py --episodes 48 --latency-ms 200 --interactions 4
 
 Both runs happen in this process, one after the other, on the same episodes. An episode's
 critical path is its wall time when it runs alone (concurrency 1); the ideal wall time at
@@ -27,7 +27,8 @@ async def measure(args) -> None:
     with serve_subprocess("--latency-ms", str(args.latency_ms)) as server:
         base = [f"env={args.env}", "backbone=vllm", "backbone.model=hosted_vllm/heuristic", f"backbone.api_base={server.url}",
                 f"backbone.concurrency={args.concurrency}", f"run.episodes={args.episodes}",
-                f"run.max_interactions={args.interactions}", "run.progress=false", "run.save_frames=false"]
+                f"run.max_interactions={args.interactions}", "run.progress=false", "run.save_frames=false",
+                f"env.width={args.width}", f"env.height={args.height}"]
         results = {}
         for c in (1, args.concurrency):
             out = tempfile.mkdtemp(prefix=f"nh-conc{c}-")
@@ -42,19 +43,24 @@ async def measure(args) -> None:
         wall1, paths, _ = results[1]
         wall_c, _, (client_cpu, server_cpu) = results[args.concurrency]
         ideal = sum(paths.values()) / min(args.concurrency, len(paths))
-        print(f"episodes: {len(paths)}, interactions per episode <= {args.interactions}, latency {args.latency_ms} ms")
-        print(f"concurrency 1:  wall {wall1:7.2f} s  (sum of critical paths {sum(paths.values()):.2f} s)")
+        print(f"episodes: {len(paths)}, interactions per episode <= {args.interactions}, latency {args.latency_ms} ms, "
+              f"frames {args.width}x{args.height}")
+        print(f"concurrency 1:  wall {wall1:7.2f} s  (sum of critical paths {sum(paths.values()):.2f} s, "
+              f"longest {max(paths.values()):.2f} s: no wall can be shorter)")
         print(f"concurrency {args.concurrency}: wall {wall_c:7.2f} s  ideal {ideal:.2f} s  efficiency {ideal / wall_c:.3f}")
         print(f"  CPU during that run: navharness {client_cpu:.2f} s, server {server_cpu:.2f} s, on {os.cpu_count()} cores")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--episodes", type=int, default=16)
+    parser.add_argument("--episodes", type=int, default=48)  # >> concurrency, so episodes of unequal length can pack
     parser.add_argument("--concurrency", type=int, default=16)
     parser.add_argument("--latency-ms", type=float, default=200)
     parser.add_argument("--interactions", type=int, default=4)
     parser.add_argument("--env", default="embedded_r2r")
+    # 640x480 is the paper's camera; on 2 cores its software (llvmpipe) rendering competes for the CPU
+    parser.add_argument("--width", type=int, default=640)
+    parser.add_argument("--height", type=int, default=480)
     asyncio.run(measure(parser.parse_args()))
 
 
