@@ -1,6 +1,6 @@
 """Concurrency efficiency: N episodes against navharness-serve with 200 ms latency, at concurrency 1 and 16.
 
-    python benchmarks/concurrency.py --episodes 48 --latency-ms 200 --interactions 4
+    python benchmarks/concurrency.py --episodes 100 --latency-ms 200 --interactions 4   # about 5 minutes
 
 Both runs happen in this process, one after the other, on the same episodes. An episode's
 critical path is its wall time when it runs alone (concurrency 1); the ideal wall time at
@@ -41,19 +41,24 @@ async def measure(args) -> None:
             wall = max(e["started_at"] + e["duration_s"] for e in episodes) - min(e["started_at"] for e in episodes)
             results[c] = (wall, {e["episode_id"]: e["duration_s"] for e in episodes}, cpu)
         wall1, paths, _ = results[1]
-        wall_c, _, (client_cpu, server_cpu) = results[args.concurrency]
-        ideal = sum(paths.values()) / min(args.concurrency, len(paths))
+        wall_c, shared, (client_cpu, server_cpu) = results[args.concurrency]
+        slots = min(args.concurrency, len(paths))
+        ideal = sum(paths.values()) / slots
         print(f"episodes: {len(paths)}, interactions per episode <= {args.interactions}, latency {args.latency_ms} ms, "
               f"frames {args.width}x{args.height}")
         print(f"concurrency 1:  wall {wall1:7.2f} s  (sum of critical paths {sum(paths.values()):.2f} s, "
               f"longest {max(paths.values()):.2f} s: no wall can be shorter)")
         print(f"concurrency {args.concurrency}: wall {wall_c:7.2f} s  ideal {ideal:.2f} s  efficiency {ideal / wall_c:.3f}")
+        # the loss, in two parts: episodes slowed by sharing the machine, and slots idle at the end
+        print(f"  episodes took {sum(shared.values()) / sum(paths.values()) - 1:+.1%} longer than alone; "
+              f"wall {wall_c / (sum(shared.values()) / slots) - 1:+.1%} over their sum / {slots} (slots idle at the end)")
         print(f"  CPU during that run: navharness {client_cpu:.2f} s, server {server_cpu:.2f} s, on {os.cpu_count()} cores")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--episodes", type=int, default=48)  # >> concurrency, so episodes of unequal length can pack
+    # the main job's 100: the slots left idle while the last episodes finish weigh less the more episodes there are
+    parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--concurrency", type=int, default=16)
     parser.add_argument("--latency-ms", type=float, default=200)
     parser.add_argument("--interactions", type=int, default=4)

@@ -96,6 +96,27 @@ async def test_openai_model_is_priced_with_cache_discount(monkeypatch):
     assert per_token(second) < per_token(first)  # cached input is billed at a discount
 
 
+async def test_prices_from_the_config_price_a_hosted_model_exactly():
+    prices = {"input_cost_per_mtok": 2.0, "output_cost_per_mtok": 8.0, "cached_input_cost_per_mtok": 0.5}
+    async with serve_in_background("echo_test") as server:
+        bb = backbone(server.url, model="hosted_vllm/priced_test", **prices)
+        try:
+            first = await bb.complete([LONG_SYSTEM, user("a")])
+            second = await bb.complete([LONG_SYSTEM, user("a"), user("b")])
+        finally:
+            await bb.aclose()
+    for c in (first, second):
+        u = c.usage
+        expected = ((u.input_tokens - u.cached_tokens) * 2.0 + u.cached_tokens * 0.5 + u.output_tokens * 8.0) / 1e6
+        assert u.cost == pytest.approx(expected, rel=1e-9)
+    assert first.usage.cached_tokens == 0 and second.usage.cached_tokens >= 1024
+
+
+def test_a_negative_price_is_a_config_error():
+    with pytest.raises(registry.ConfigError, match="prices must be finite and >= 0"):
+        backbone("http://127.0.0.1:9/v1", model="hosted_vllm/priced_test", input_cost_per_mtok=-1.0)
+
+
 async def test_tool_calls_returned():
     tools = [{"type": "function", "function": {"name": "move", "parameters": {"type": "object", "properties": {}}}}]
     async with serve_in_background("echo_test") as server:

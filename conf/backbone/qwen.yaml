@@ -19,3 +19,6 @@ concurrency: 8
 cache_dir: null       # e.g. ${hydra:runtime.cwd}/.cache/responses to replay identical calls for free
 supports_tools: true
 extra: {}             # more litellm.acompletion kwargs: +backbone.extra.reasoning_effort=low
+input_cost_per_mtok: null         # USD per million tokens; null: litellm's cost map (0 for a model it lacks)
+output_cost_per_mtok: null
+cached_input_cost_per_mtok: null  # cache reads; null: the map's, else the input price

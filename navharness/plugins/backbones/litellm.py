@@ -35,7 +35,11 @@ Design choices, in the order a call meets them:
   ``raw`` keeps litellm's usage object as a dict (the fields it passes through from the
   provider included) of the attempt that answered; the counted fields are summed over attempts.
   A reply without usage (all zero) gives ``complete=False``.
-  Cost comes from litellm's local cost map (0 where the model is unknown; never raises).
+  Cost comes from litellm's local cost map, or from ``input_cost_per_mtok`` / ``output_cost_per_mtok``
+  / ``cached_input_cost_per_mtok`` (USD per million tokens; for self-hosted or new models, or to
+  override the map), registered with litellm once at construction. A model with neither is
+  registered at price 0 with one warning: litellm otherwise searches its whole map for a price on
+  every call (about 1 ms of CPU each, serialised with every other episode's work).
 """
 
 from __future__ import annotations
@@ -85,6 +89,10 @@ class LiteLLMConfig:
     cache_dir: Optional[str] = None  # on-disk response cache; off when null
     supports_tools: bool = True  # False: `tools` are not sent (the caller must use a text protocol)
     extra: dict[str, Any] = field(default_factory=dict)  # extra keyword arguments for litellm.acompletion
+    # USD per million tokens; null: litellm's cost map (0 for a model it does not know)
+    input_cost_per_mtok: Optional[float] = None
+    output_cost_per_mtok: Optional[float] = None
+    cached_input_cost_per_mtok: Optional[float] = None  # cache reads; null: the map's, else the input price
 
 
 _litellm: Any = None
@@ -198,6 +206,7 @@ class LiteLLMBackbone:
         self._label = cfg.preset or "litellm"
         self._check_key()  # before importing litellm: a missing key fails fast
         self._litellm = _import_litellm()
+        self._register_prices()
         self._sem: tuple[Any, asyncio.Semaphore] | None = None
         self._rng = random.Random()
         self._closed = False
@@ -232,6 +241,31 @@ class LiteLLMBackbone:
 
     def _api_key(self) -> str | None:
         return os.environ.get(self.cfg.api_key_env) if self.cfg.api_key_env else None
+
+    # ------------------------------------------------------------ prices
+
+    def _register_prices(self) -> None:
+        cfg, lt = self.cfg, self._litellm
+        prices = {key: value / 1e6 for key, value in (
+            ("input_cost_per_token", cfg.input_cost_per_mtok),
+            ("output_cost_per_token", cfg.output_cost_per_mtok),
+            ("cache_read_input_token_cost", cfg.cached_input_cost_per_mtok)) if value is not None}
+        for key, value in prices.items():
+            if not (math.isfinite(value) and value >= 0):
+                raise ConfigError(f"backbone={self._label}: prices must be finite and >= 0 (got {key}={value})")
+        if not prices:
+            try:
+                lt.get_model_info(self.model)
+                return  # litellm's map prices it
+            except Exception:  # noqa: BLE001 - not in the map
+                log.warning("no price known for %s: its cost is counted as 0 (set backbone.input_cost_per_mtok "
+                            "and backbone.output_cost_per_mtok to price it)", self.model)
+                prices = {"input_cost_per_token": 0.0, "output_cost_per_token": 0.0}
+        try:
+            provider = lt.get_llm_provider(self.model, api_base=self.cfg.api_base)[1]
+        except Exception:  # noqa: BLE001 - the first call will say what is wrong with the name
+            return
+        lt.register_model({self.model: {**prices, "litellm_provider": provider, "mode": "chat"}})
 
     # ------------------------------------------------------------ cache
 
