@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import heapq
 import os
 import tempfile
 
@@ -21,6 +22,14 @@ from common import compose_config, process_cpu_s, serve_subprocess
 
 from navharness.results import read_jsonl
 from navharness.runner import run_job
+
+
+def packed_wall(paths: list[float], slots: int) -> float:
+    """The wall of a runner without overhead that starts each episode, in order, in the first free slot."""
+    free = [0.0] * slots
+    for path in paths:
+        heapq.heappush(free, heapq.heappop(free) + path)
+    return max(free)
 
 
 async def measure(args) -> None:
@@ -52,6 +61,9 @@ async def measure(args) -> None:
         # the loss, in two parts: episodes slowed by sharing the machine, and slots idle at the end
         print(f"  episodes took {sum(shared.values()) / sum(paths.values()) - 1:+.1%} longer than alone; "
               f"wall {wall_c / (sum(shared.values()) / slots) - 1:+.1%} over their sum / {slots} (slots idle at the end)")
+        packed = packed_wall(list(paths.values()), slots)  # paths are in the order the runner starts them
+        print(f"  a runner without overhead, same order: wall {packed:.2f} s, efficiency {ideal / packed:.3f} "
+              f"(the best this order of unequal episodes allows)")
         print(f"  CPU during that run: navharness {client_cpu:.2f} s, server {server_cpu:.2f} s, on {os.cpu_count()} cores")
 
 
