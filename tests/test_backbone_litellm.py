@@ -112,8 +112,20 @@ async def test_prices_from_the_config_price_a_hosted_model_exactly():
     assert first.usage.cached_tokens == 0 and second.usage.cached_tokens >= 1024
 
 
+async def test_an_input_price_alone_prices_cache_reads_as_input_and_output_at_zero():
+    async with serve_in_background("echo_test") as server:
+        bb = backbone(server.url, model="hosted_vllm/input_priced_test", input_cost_per_mtok=3.0)
+        try:
+            await bb.complete([LONG_SYSTEM, user("a")])
+            c = await bb.complete([LONG_SYSTEM, user("a"), user("b")])
+        finally:
+            await bb.aclose()
+    assert c.usage.cached_tokens > 0 and c.usage.output_tokens > 0
+    assert c.usage.cost == pytest.approx(c.usage.input_tokens * 3.0 / 1e6, rel=1e-9)
+
+
 def test_a_negative_price_is_a_config_error():
-    with pytest.raises(registry.ConfigError, match="prices must be finite and >= 0"):
+    with pytest.raises(registry.ConfigError, match="backbone.input_cost_per_mtok must be a finite price >= 0"):
         backbone("http://127.0.0.1:9/v1", model="hosted_vllm/priced_test", input_cost_per_mtok=-1.0)
 
 

@@ -246,23 +246,25 @@ class LiteLLMBackbone:
 
     def _register_prices(self) -> None:
         cfg, lt = self.cfg, self._litellm
-        prices = {key: value / 1e6 for key, value in (
-            ("input_cost_per_token", cfg.input_cost_per_mtok),
-            ("output_cost_per_token", cfg.output_cost_per_mtok),
-            ("cache_read_input_token_cost", cfg.cached_input_cost_per_mtok)) if value is not None}
-        for key, value in prices.items():
-            if not (math.isfinite(value) and value >= 0):
-                raise ConfigError(f"backbone={self._label}: prices must be finite and >= 0 (got {key}={value})")
-        if not prices:
-            try:
-                lt.get_model_info(self.model)
-                return  # litellm's map prices it
-            except Exception:  # noqa: BLE001 - not in the map
+        given = {"input_cost_per_mtok": cfg.input_cost_per_mtok, "output_cost_per_mtok": cfg.output_cost_per_mtok,
+                 "cached_input_cost_per_mtok": cfg.cached_input_cost_per_mtok}
+        for key, value in given.items():
+            if value is not None and not (math.isfinite(value) and value >= 0):
+                raise ConfigError(f"backbone={self._label}: backbone.{key} must be a finite price >= 0 (got {value})")
+        litellm_keys = {"input_cost_per_mtok": "input_cost_per_token", "output_cost_per_mtok": "output_cost_per_token",
+                        "cached_input_cost_per_mtok": "cache_read_input_token_cost"}
+        prices = {litellm_keys[key]: value / 1e6 for key, value in given.items() if value is not None}
+        try:
+            lt.get_model_info(self.model)
+            if not prices:
+                return  # litellm's map prices it; given prices override the map's one by one
+        except Exception:  # noqa: BLE001 - not in the map: what is not given costs 0
+            if not prices:
                 log.warning("no price known for %s: its cost is counted as 0 (set backbone.input_cost_per_mtok "
                             "and backbone.output_cost_per_mtok to price it)", self.model)
-                prices = {"input_cost_per_token": 0.0, "output_cost_per_token": 0.0}
+            prices = {"input_cost_per_token": 0.0, "output_cost_per_token": 0.0, **prices}
         try:
-            provider = lt.get_llm_provider(self.model, api_base=self.cfg.api_base)[1]
+            provider = lt.get_llm_provider(self.model, api_base=cfg.api_base)[1]
         except Exception:  # noqa: BLE001 - the first call will say what is wrong with the name
             return
         lt.register_model({self.model: {**prices, "litellm_provider": provider, "mode": "chat"}})
