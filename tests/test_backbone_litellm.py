@@ -124,6 +124,21 @@ async def test_an_input_price_alone_prices_cache_reads_as_input_and_output_at_ze
     assert c.usage.cost == pytest.approx(c.usage.input_tokens * 3.0 / 1e6, rel=1e-9)
 
 
+async def test_prices_of_one_job_do_not_leak_into_the_next(monkeypatch):
+    """A sweep runs its jobs in one process: an override ends with its backbone's job."""
+    monkeypatch.setenv("NAVHARNESS_TEST_KEY", SECRET)
+    messages = [user("a")]  # short: no prefix cache, every input token at the input price
+    key = {"model": "openai/gpt-4o", "api_key_env": "NAVHARNESS_TEST_KEY"}
+    async with serve_in_background("echo_test") as server:
+        before = await call(server.url, messages, **key)
+        overridden = await call(server.url, messages, **key, input_cost_per_mtok=1000.0)
+        after = await call(server.url, messages, **key)
+    assert before.usage.cost > 0 and before.usage.input_tokens == overridden.usage.input_tokens
+    # the override replaces the map's input price (2.5 per million) with 1000 per million
+    assert overridden.usage.cost - before.usage.cost == pytest.approx(before.usage.input_tokens * 1e-3, rel=0.01)
+    assert after.usage.cost == pytest.approx(before.usage.cost, rel=1e-12)
+
+
 def test_a_negative_price_is_a_config_error():
     with pytest.raises(registry.ConfigError, match="backbone.input_cost_per_mtok must be a finite price >= 0"):
         backbone("http://127.0.0.1:9/v1", model="hosted_vllm/priced_test", input_cost_per_mtok=-1.0)

@@ -37,7 +37,8 @@ Design choices, in the order a call meets them:
   A reply without usage (all zero) gives ``complete=False``.
   Cost comes from litellm's local cost map, or from ``input_cost_per_mtok`` / ``output_cost_per_mtok``
   / ``cached_input_cost_per_mtok`` (USD per million tokens; for self-hosted or new models, or to
-  override the map), registered with litellm once at construction. A model with neither is
+  override the map), registered with litellm once at construction; each backbone starts again from
+  litellm's own entry, so one sweep job's prices never carry into the next. A model with neither is
   registered at price 0 with one warning: litellm otherwise searches its whole map for a price on
   every call (about 1 ms of CPU each, serialised with every other episode's work).
 """
@@ -45,6 +46,7 @@ Design choices, in the order a call meets them:
 from __future__ import annotations
 
 import asyncio
+import copy
 import hashlib
 import json
 import logging
@@ -96,6 +98,10 @@ class LiteLLMConfig:
 
 
 _litellm: Any = None
+_MAP_ENTRIES: dict[str, Any] = {}  # model -> litellm's cost-map entry before we registered any price (None: unknown)
+_OVERRIDDEN: set[str] = set()  # models of the map that some backbone gave its own prices
+_PRICE_KEYS = {"input_cost_per_mtok": "input_cost_per_token", "output_cost_per_mtok": "output_cost_per_token",
+               "cached_input_cost_per_mtok": "cache_read_input_token_cost"}  # ours (per million) -> litellm's (per token)
 
 
 def _import_litellm() -> Any:
@@ -246,28 +252,37 @@ class LiteLLMBackbone:
 
     def _register_prices(self) -> None:
         cfg, lt = self.cfg, self._litellm
-        given = {"input_cost_per_mtok": cfg.input_cost_per_mtok, "output_cost_per_mtok": cfg.output_cost_per_mtok,
-                 "cached_input_cost_per_mtok": cfg.cached_input_cost_per_mtok}
-        for key, value in given.items():
-            if value is not None and not (math.isfinite(value) and value >= 0):
-                raise ConfigError(f"backbone={self._label}: backbone.{key} must be a finite price >= 0 (got {value})")
-        litellm_keys = {"input_cost_per_mtok": "input_cost_per_token", "output_cost_per_mtok": "output_cost_per_token",
-                        "cached_input_cost_per_mtok": "cache_read_input_token_cost"}
-        prices = {litellm_keys[key]: value / 1e6 for key, value in given.items() if value is not None}
-        try:
-            lt.get_model_info(self.model)
-            if not prices:
-                return  # litellm's map prices it; given prices override the map's one by one
-        except Exception:  # noqa: BLE001 - not in the map: what is not given costs 0
+        prices = {}
+        for ours, theirs in _PRICE_KEYS.items():
+            value = getattr(cfg, ours)
+            if value is not None:
+                if not (math.isfinite(value) and value >= 0):
+                    raise ConfigError(f"backbone={self._label}: backbone.{ours} must be a finite price >= 0 (got {value})")
+                prices[theirs] = value / 1e6
+        # Every backbone starts from litellm's own entry, so prices one job of a sweep set never leak into the next.
+        if self.model not in _MAP_ENTRIES:
+            try:
+                _MAP_ENTRIES[self.model] = copy.deepcopy(lt.model_cost[lt.get_model_info(self.model)["key"]])
+            except Exception:  # noqa: BLE001 - not in litellm's map
+                _MAP_ENTRIES[self.model] = None
+        original = _MAP_ENTRIES[self.model]
+        if original is not None:
+            if not prices and self.model not in _OVERRIDDEN:
+                return  # priced by litellm's map, untouched
+            if prices:
+                _OVERRIDDEN.add(self.model)
+            entry = {**original, **prices}  # given prices override the map's one by one
+        else:
             if not prices:
                 log.warning("no price known for %s: its cost is counted as 0 (set backbone.input_cost_per_mtok "
                             "and backbone.output_cost_per_mtok to price it)", self.model)
-            prices = {"input_cost_per_token": 0.0, "output_cost_per_token": 0.0, **prices}
-        try:
-            provider = lt.get_llm_provider(self.model, api_base=cfg.api_base)[1]
-        except Exception:  # noqa: BLE001 - the first call will say what is wrong with the name
-            return
-        lt.register_model({self.model: {**prices, "litellm_provider": provider, "mode": "chat"}})
+            try:
+                provider = lt.get_llm_provider(self.model, api_base=cfg.api_base)[1]
+            except Exception:  # noqa: BLE001 - the first call will say what is wrong with the name
+                return
+            entry = {"input_cost_per_token": 0.0, "output_cost_per_token": 0.0, **prices,
+                     "litellm_provider": provider, "mode": "chat"}
+        lt.register_model({self.model: entry})
 
     # ------------------------------------------------------------ cache
 
@@ -471,11 +486,13 @@ class LiteLLMBackbone:
         LiteLLMBackbone._open -= 1
         if LiteLLMBackbone._open == 0:
             # litellm caches its HTTP clients process-wide; close them with the last user so
-            # the event loop does not end with open sockets ("Unclosed client session").
+            # the event loop does not end with open sockets ("Unclosed client session"), and
+            # forget them, so a later run on the same loop (a notebook's) gets fresh ones.
             try:
                 from litellm.llms.custom_httpx.async_client_cleanup import close_litellm_async_clients
 
                 await close_litellm_async_clients()
+                self._litellm.in_memory_llm_clients_cache.flush_cache()
             except Exception:  # noqa: BLE001 - an internal litellm helper; cleanup is best effort
                 pass
 
