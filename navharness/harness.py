@@ -9,6 +9,7 @@ after the episode.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 from concurrent.futures import Executor
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol, Sequence
@@ -71,11 +72,17 @@ class AsyncEpisodeEnv:
         """Next primitive on the geodesic shortest path (only for model-free baselines)."""
         return await self._call(self._env.oracle_action)
 
-    async def evaluate(self) -> dict[str, float]:
-        return await self._call(self._env.evaluate)
+    async def finish(self) -> tuple[dict[str, float], list[Pose]]:
+        """The evaluator's metrics and the path, then close: one trip to the env thread, whose
+        queue every running episode's renders wait in."""
+        def finish():
+            try:
+                return self._env.evaluate(), self._env.poses()
+            finally:
+                with contextlib.suppress(Exception):  # nothing is left to lose once measured
+                    self._env.close()
 
-    async def close(self) -> None:
-        await self._call(self._env.close)
+        return await self._call(finish)
 
 
 @dataclass

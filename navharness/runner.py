@@ -174,14 +174,9 @@ async def run_episode(episode, environment, env_thread, backbone, memory, verifi
         status, error = "error", f"{type(err).__name__}: {str(err)[:500]}"
     if env is not None:
         try:
-            metrics = await env.evaluate()
-            poses = await env.poses()
+            metrics, poses = await env.finish()
         except Exception as err:  # noqa: BLE001
             status, error = "error", error or f"evaluate: {type(err).__name__}: {str(err)[:500]}"
-        try:
-            await env.close()
-        except Exception:  # noqa: BLE001
-            pass
     totals = recorder.totals()
     record = {
         "episode_id": str(episode.episode_id),

@@ -26,6 +26,7 @@ class LineEnvConfig:
     wall_x: float = 100.0  # FORWARD beyond this is blocked
     move_budget: int = 500
     fail_episode: str = ""  # an episode id whose reset raises
+    fail_evaluate: str = ""  # an episode id whose evaluate raises
 
 
 class LineEpisode:
@@ -33,6 +34,7 @@ class LineEpisode:
 
     turn_degrees = 15.0
     forward_meters = 0.25
+    closed: list[str] = []  # ids of every episode closed in this process, in order
 
     def __init__(self, episode: Episode, cfg: LineEnvConfig):
         self.episode, self.cfg = episode, cfg
@@ -72,11 +74,13 @@ class LineEpisode:
         return Action.FORWARD if self.x < self.cfg.goal_x else Action.STOP
 
     def evaluate(self):
+        if self.episode.episode_id == self.cfg.fail_evaluate:
+            raise RuntimeError("evaluator lost the path")
         return vlnce_metrics(self.positions, self.counter.stopped, lambda p: abs(self.cfg.goal_x - p[0]),
                              [(0.0, 0, 0), (self.cfg.goal_x, 0, 0)])
 
     def close(self):
-        pass
+        LineEpisode.closed.append(self.episode.episode_id)
 
 
 @register("env", "line", config=LineEnvConfig)

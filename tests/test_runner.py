@@ -21,7 +21,8 @@ MEMORY = json.dumps({"route_summary": "walked", "verification_outcomes": []})
 
 def make_cfg(**run):
     return OmegaConf.create({
-        "env": {"name": "line", "episodes": 3, "fail_episode": run.pop("fail_episode", "")},
+        "env": {"name": "line", "episodes": 3, "fail_episode": run.pop("fail_episode", ""),
+                "fail_evaluate": run.pop("fail_evaluate", "")},
         "backbone": {"name": "scripted", "replies": {"goal": [GOAL], "visuomotor": [ACT], "verify": VERIFY, "memory": [MEMORY]}},
         "memory": {"name": "goal"},
         "verifier": {"name": "llm"},
@@ -61,6 +62,16 @@ async def test_one_failing_episode_does_not_stop_the_others(tmp_path):
     assert by_id["0"]["status"] == by_id["2"]["status"] == "ok"
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["errors"] == 1 and summary["ok"] == 2
+
+
+async def test_a_failing_evaluator_is_recorded_and_every_episode_still_closes(tmp_path):
+    fakes.LineEpisode.closed.clear()
+    await run_job(make_cfg(fail_evaluate="2"), str(tmp_path))
+    by_id = {e["episode_id"]: e for e in read_jsonl(tmp_path / "episodes.jsonl")}
+    assert by_id["2"]["status"] == "error" and by_id["2"]["error"] == "evaluate: RuntimeError: evaluator lost the path"
+    assert by_id["2"]["metrics"] == {} and by_id["2"]["end_reason"] == "stop"  # the episode itself ran
+    assert by_id["0"]["status"] == by_id["1"]["status"] == "ok" and by_id["0"]["sr"] == 1.0
+    assert sorted(fakes.LineEpisode.closed) == ["0", "1", "2"]
 
 
 async def test_resume_runs_every_episode_exactly_once(tmp_path):
