@@ -75,14 +75,14 @@ class AsyncEpisodeEnv:
     async def finish(self) -> tuple[dict[str, float], list[Pose]]:
         """The evaluator's metrics and the path, then close: one trip to the env thread, whose
         queue every running episode's renders wait in."""
-        def finish():
+        def measure_and_close():
             try:
                 return self._env.evaluate(), self._env.poses()
             finally:
                 with contextlib.suppress(Exception):  # nothing is left to lose once measured
                     self._env.close()
 
-        return await self._call(finish)
+        return await self._call(measure_and_close)
 
 
 @dataclass

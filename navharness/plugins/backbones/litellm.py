@@ -262,7 +262,8 @@ class LiteLLMBackbone:
         # Every backbone starts from litellm's own entry, so prices one job of a sweep set never leak into the next.
         if self.model not in _MAP_ENTRIES:
             try:
-                _MAP_ENTRIES[self.model] = copy.deepcopy(lt.model_cost[lt.get_model_info(self.model)["key"]])
+                info = lt.get_model_info(self.model)  # resolves provider prefixes and aliases
+                _MAP_ENTRIES[self.model] = copy.deepcopy(lt.model_cost.get(info.get("key")) or dict(info))
             except Exception:  # noqa: BLE001 - not in litellm's map
                 _MAP_ENTRIES[self.model] = None
         original = _MAP_ENTRIES[self.model]
